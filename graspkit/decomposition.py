@@ -1,0 +1,305 @@
+"""Decomposition of the solution space of the FGE (Sec. 4).
+
+The solution space is the nullspace Gamma of the FGM (dimension #w + #sigma when the FGM has
+full row rank). A *task* is a (non-)nullity pattern: variables Z required to be zero and
+variables N required to be non-zero (Sec. 4.1). Its dimension is
+
+    dim{Z = 0} - dim( sum over n in N of {Z = 0, n = 0} )
+
+and its basis spans a complement of that sum inside {Z = 0}.
+
+{Z = 0} is found by the RREF method of eqs. (24)-(26), applied recursively to one variable
+group at a time: with Gamma = [Gamma_a; Gamma_b], rref([Gamma_b^T | I]) = [[U_b; 0] | Pi_b]
+and Gamma Pi_b^T's last c_gamma - rank(Gamma_b) columns span the solutions with dphi_b = 0.
+The complement of the sum is read off the pivot columns of rref([sum bases | {Z=0} basis]).
+
+In floating point the FGM is first equilibrated (power-of-two row and column scaling, which
+keeps every nullity pattern), its nullspace taken by SVD with rank tolerance
+``rtol * sigma_max``, and RREF pivots below ``rtol * max|entry|`` count as zero. With
+``exact=True`` the FGM is rationalized and everything runs in exact rational arithmetic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .fgm import FGM, VARIABLES
+from .layout import BlockLayout
+from .linalg import DEFAULT_RTOL, equilibrate, nullspace, nullspace_exact, rationalize, rref, rref_exact
+
+__all__ = ["Task", "TASKS", "Subspace", "SolutionSpace", "Decomposition", "solution_space", "decompose"]
+
+
+@dataclass(frozen=True)
+class Task:
+    """A (non-)nullity pattern of Sec. 4.1: ``zero`` variables vanish, ``nonzero`` ones do not."""
+
+    zero: tuple[str, ...]
+    nonzero: tuple[str, ...]
+    description: str = ""
+
+
+#: the task types of Sec. 4.1 and the redundant motions
+TASKS: dict[str, Task] = {
+    "internal": Task(("w",), (), "Sec. 4.1.1: dw = 0"),
+    "pure_squeeze": Task(("w", "u"), ("fc",), "Sec. 4.1.2: dw = 0, dfc != 0, du = 0"),
+    "spurious_squeeze": Task(("w",), ("fc", "u"), "Sec. 4.1.3: dw = 0, dfc != 0, du != 0"),
+    "kinematic_grasp": Task(("w", "fc"), ("u",), "Sec. 4.1.4: dw = 0, dfc = 0, du != 0"),
+    "external_structural": Task(
+        ("eta", "sigma_r"), ("w", "fc"), "Sec. 4.1.5: dw != 0, dfc != 0, deta = 0, dsigma_r = 0"
+    ),
+    "redundant_motions": Task(("w", "fc", "u"), ("q",), "dw = 0, dfc = 0, du = 0, dq != 0"),
+}
+
+
+@dataclass(frozen=True)
+class Subspace:
+    """A task's subspace: its dimension and a basis (columns, in the FGM's variable units).
+
+    ``basis`` has shape (c_Phi, dim); ``blocks()`` splits it by variable, each block of shape
+    (block size, dim). Basis vectors are normalized so that the block of the first non-zero
+    variable (or the whole vector, for tasks without one) is in reduced echelon form.
+    """
+
+    name: str
+    zero: tuple[str, ...]
+    nonzero: tuple[str, ...]
+    dim: int
+    basis: np.ndarray
+    layout: BlockLayout
+
+    def blocks(self) -> dict[str, np.ndarray]:
+        return self.layout.split(self.basis, axis=0)
+
+    def vector(self, i: int) -> dict[str, np.ndarray]:
+        """Basis vector ``i`` split into named blocks."""
+        return self.layout.split(self.basis[:, i])
+
+
+class _Float:
+    exact = False
+
+    def __init__(self, rtol: float):
+        self.rtol = rtol
+        self.max_tolerance = 0.0
+
+    def rref(self, A, ncols=None, *, scale):
+        """RREF with pivot tolerance ``rtol * scale``; ``scale`` is the magnitude of the basis
+        vectors involved (never the block's own, which may be pure rounding noise)."""
+        tol = self.rtol * scale
+        self.max_tolerance = max(self.max_tolerance, tol)
+        return rref(np.asarray(A, dtype=float), tol=tol, ncols=ncols)
+
+    @staticmethod
+    def scale(B) -> float:
+        return float(np.max(np.abs(B))) if B.size else 0.0
+
+    eye = staticmethod(np.eye)
+    hstack = staticmethod(lambda parts, n: np.hstack(parts) if parts else np.zeros((n, 0)))
+    rows = staticmethod(lambda B, idx: B[idx, :])
+    cols = staticmethod(lambda B, idx: B[:, list(idx)])
+    ncols = staticmethod(lambda B: B.shape[1])
+    to_float = staticmethod(lambda B: np.asarray(B, dtype=float))
+
+    @staticmethod
+    def set_rows_zero(B, idx):
+        B = np.array(B)
+        B[idx, :] = 0.0
+        return B
+
+
+class _Exact:
+    exact = True
+    rtol = 0.0
+    max_tolerance = 0.0
+
+    def rref(self, A, ncols=None, *, scale=None):
+        return rref_exact(A, ncols=ncols)
+
+    scale = staticmethod(lambda B: None)
+
+    @staticmethod
+    def eye(n):
+        import sympy
+
+        return sympy.eye(n)
+
+    @staticmethod
+    def hstack(parts, n):
+        import sympy
+
+        return sympy.Matrix.hstack(*parts) if parts else sympy.zeros(n, 0)
+
+    rows = staticmethod(lambda B, idx: B.extract([int(i) for i in idx], list(range(B.cols))))
+    cols = staticmethod(lambda B, idx: B.extract(list(range(B.rows)), [int(i) for i in idx]))
+    ncols = staticmethod(lambda B: B.cols)
+    to_float = staticmethod(lambda B: np.array(B.tolist(), dtype=float).reshape(B.rows, B.cols))
+    set_rows_zero = staticmethod(lambda B, idx: B)
+
+
+@dataclass(frozen=True)
+class SolutionSpace:
+    """The nullspace of an FGM and the tools to read (non-)nullity patterns off it.
+
+    ``gamma`` (shape (c_Phi, nullity)) is a basis in the FGM's variable units; ``rank`` the
+    FGM's rank; ``certificate`` the tolerances and singular values that decided it.
+    """
+
+    gamma: np.ndarray
+    layout: BlockLayout
+    rank: int
+    certificate: dict
+    method: str
+    _work: object  # the basis the RREF method runs on (scaled float, or exact rational)
+    _scale: np.ndarray  # column scaling: dphi = scale * (work coordinates)
+    _backend: object
+
+    @property
+    def dim(self) -> int:
+        return self.gamma.shape[1]
+
+    def _check_names(self, names: Iterable[str], what: str) -> tuple[str, ...]:
+        names = tuple(names)
+        bad = [n for n in names if n not in self.layout]
+        if bad:
+            raise InputError(f"{what} names unknown variable(s) {bad}; the variables are {', '.join(VARIABLES)}")
+        return names
+
+    def _restrict(self, B, group: Iterable[str]):
+        """RREF method (eqs. 24-26): the part of span(B) where the group's variables vanish."""
+        be = self._backend
+        idx = self.layout.indices(group)
+        k = be.ncols(B)
+        if k == 0 or idx.size == 0:
+            return B
+        gb_t = be.rows(B, idx).T
+        R, piv = be.rref(be.hstack([gb_t, be.eye(k)], k), ncols=idx.size, scale=be.scale(B))
+        rho = len(piv)
+        E = R[:, idx.size :]
+        B1 = B @ E.T
+        return be.set_rows_zero(be.cols(B1, range(rho, k)), idx)
+
+    def zero_space(self, zero: Iterable[str]):
+        """Basis (in work coordinates) of {Z = 0}, one RREF per variable (recursive use)."""
+        B = self._work
+        for name in self._check_names(zero, "zero"):
+            B = self._restrict(B, (name,))
+        return B
+
+    def subspace(self, name: str, *, zero: Iterable[str] = (), nonzero: Iterable[str] = ()) -> Subspace:
+        """The subspace of the task with ``zero`` variables zero and ``nonzero`` ones non-zero."""
+        zero = self._check_names(zero, f"task {name!r}")
+        nonzero = self._check_names(nonzero, f"task {name!r}")
+        be = self._backend
+        BZ = self.zero_space(zero)
+        k = be.ncols(BZ)
+        if nonzero and k:
+            sums = [self._restrict(BZ, (n,)) for n in nonzero]
+            m = sum(be.ncols(s) for s in sums)
+            stacked = be.hstack([*sums, BZ], self.layout.total)
+            _, piv = be.rref(stacked, scale=be.scale(stacked))
+            keep = [p - m for p in piv if p >= m]
+            complement = be.cols(BZ, keep)
+        else:
+            complement = BZ
+        basis = self._present(be.to_float(complement) * self._scale[:, None], nonzero)
+        basis.setflags(write=False)
+        return Subspace(name, zero, nonzero, basis.shape[1], basis, self.layout)
+
+    def _present(self, V: np.ndarray, lead: tuple[str, ...]) -> np.ndarray:
+        """Recombine basis vectors so that their ``lead`` block is in reduced echelon form."""
+        d = V.shape[1]
+        if d == 0:
+            return V
+        idx = self.layout.indices(lead) if lead else np.arange(self.layout.total)
+        block = V[idx].T
+        tol = 1e-12 * max(float(np.max(np.abs(block))), 1e-300)
+        R, piv = rref(np.hstack([block, np.eye(d)]), tol=tol, ncols=idx.size)
+        out = V @ R[:, idx.size :].T
+        out[np.abs(out) < 1e-13 * max(float(np.max(np.abs(out))), 1e-300)] = 0.0
+        return out
+
+
+def solution_space(
+    fgm: FGM, *, rtol: float = DEFAULT_RTOL, exact: bool = False, max_denominator: int = 10**6
+) -> SolutionSpace:
+    """The solution space of ``fgm`` (Sec. 4): float with relative tolerance ``rtol``, or exact.
+
+    ``exact=True`` rounds each FGM entry to the closest rational with denominator at most
+    ``max_denominator`` and computes nullspace and RREFs exactly (small problems only).
+    """
+    if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
+        raise InputError(f"rtol must be a number in (0, 1); got {rtol!r}")
+    n = fgm.cols.total
+    if exact:
+        A = rationalize(fgm.matrix, max_denominator=max_denominator)
+        work, rank = nullspace_exact(A)
+        backend: object = _Exact()
+        scale = np.ones(n)
+        gamma = _Exact.to_float(work)
+        cert = {"tolerance": 0.0, "max_denominator": max_denominator}
+        method = "exact"
+    else:
+        r, c = equilibrate(fgm.matrix)
+        work, rank, cert = nullspace(r[:, None] * fgm.matrix * c[None, :], rtol=rtol)
+        backend = _Float(rtol)
+        scale = c
+        gamma = work * c[:, None]
+        method = "rref"
+    cert = dict(cert, rtol=0.0 if exact else rtol)
+    gamma.setflags(write=False)
+    return SolutionSpace(gamma, fgm.cols, rank, cert, method, work, scale, backend)
+
+
+@dataclass(frozen=True)
+class Decomposition:
+    """Every task subspace of Sec. 4.1 for one FGM, with the certificates that decided them."""
+
+    space: SolutionSpace
+    subspaces: dict[str, Subspace]
+
+    @property
+    def solution_space_dim(self) -> int:
+        return self.space.dim
+
+    @property
+    def rank(self) -> int:
+        return self.space.rank
+
+    @property
+    def tolerances(self) -> dict:
+        """Relative tolerance, the absolute SVD rank tolerance (on the equilibrated FGM) and the
+        largest absolute RREF pivot tolerance used."""
+        return {
+            "rtol": self.space.certificate["rtol"],
+            "rank_tolerance": self.space.certificate["tolerance"],
+            "rref_tolerance": float(self.space._backend.max_tolerance),
+            "sigma_min_kept": self.space.certificate.get("sigma_min_kept"),
+            "sigma_max_dropped": self.space.certificate.get("sigma_max_dropped"),
+            "method": self.space.method,
+        }
+
+    def __getitem__(self, name: str) -> Subspace:
+        try:
+            return self.subspaces[name]
+        except KeyError:
+            raise InputError(f"no subspace {name!r}; the subspaces are {', '.join(self.subspaces)}") from None
+
+
+def decompose(
+    fgm: FGM,
+    *,
+    tasks: Mapping[str, Task] | None = None,
+    rtol: float = DEFAULT_RTOL,
+    exact: bool = False,
+    max_denominator: int = 10**6,
+) -> Decomposition:
+    """Solution space of ``fgm`` and the subspaces of ``tasks`` (default: :data:`TASKS`)."""
+    space = solution_space(fgm, rtol=rtol, exact=exact, max_denominator=max_denominator)
+    tasks = TASKS if tasks is None else tasks
+    subs = {name: space.subspace(name, zero=t.zero, nonzero=t.nonzero) for name, t in tasks.items()}
+    return Decomposition(space, subs)

@@ -1,0 +1,141 @@
+"""GEROME-B: Gauss elimination on the block-partitioned FGM (Sec. 3.3, Algorithm 1).
+
+The three elementary operations of eq. (22) act on whole row blocks: exchange, left
+multiplication of a block row by a full-rank Delta, and addition of Lambda times a block row to
+another. A *pivot* (Definition 1) is a square, full-rank block, the only pivot in its row and
+column, and not a coefficient of an input variable. For the default inputs the pivots are those
+of the reordered FGM of eq. (23)::
+
+    contact_law/fc, hand_equilibrium/tau, synergy_equilibrium/eta,
+    object_equilibrium/u, joint_elasticity/q, synergy_elasticity/sigma
+
+For each pivot h: Delta = Phi_hh^-1 scales its row (step i), then every other row k subtracts
+Phi_kh times it (step ii). The blocks met along the way are the current ones: the u pivot is
+U_g - G K_c G^T after the fc step, as eq. (23) shows. When a preferred pivot is not full rank at
+its turn, another block that satisfies Definition 1 is taken; when none does,
+:class:`NoPivotError` names the equations left.
+
+The result equals the direct canonical form (:func:`graspkit.canonical.canonical_form`); the
+block structure is what the symbolic form of the cFGM is read from.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .canonical import DEFAULT_INPUTS, CanonicalForm, check_inputs, residual_of, split_columns
+from .errors import NoPivotError
+from .fgm import FGM
+
+__all__ = ["DEFAULT_PIVOTS", "pivot_preferences", "gerome_b"]
+
+DEFAULT_PIVOTS: tuple[tuple[str, str], ...] = (
+    ("contact_law", "fc"),
+    ("hand_equilibrium", "tau"),
+    ("synergy_equilibrium", "eta"),
+    ("object_equilibrium", "u"),
+    ("joint_elasticity", "q"),
+    ("synergy_elasticity", "sigma"),
+)
+
+
+def pivot_preferences(inputs=DEFAULT_INPUTS) -> tuple[tuple[str, str], ...]:
+    """The pivots tried first, in order, for an input choice (footnote 5)."""
+    first, second = check_inputs(inputs)
+    swap = {}
+    if first == "u":
+        swap[("object_equilibrium", "u")] = ("object_equilibrium", "w")
+    if second == "eta":
+        swap[("synergy_equilibrium", "eta")] = None
+        swap[("synergy_elasticity", "sigma")] = ("synergy_elasticity", "sigma_r")
+    prefs = [swap.get(p, p) for p in DEFAULT_PIVOTS]
+    if second == "eta":
+        prefs.append(("synergy_equilibrium", "sigma"))
+    return tuple(p for p in prefs if p is not None)
+
+
+def _full_rank(block) -> bool:
+    if block is None or block.shape[0] != block.shape[1]:
+        return False
+    s = np.linalg.svd(block, compute_uv=False)
+    return bool(s[-1] > max(block.shape) * np.finfo(float).eps * 1e3 * s[0])
+
+
+def gerome_b(fgm: FGM, *, inputs=DEFAULT_INPUTS, pivots=None) -> CanonicalForm:
+    """The canonical form of ``fgm`` by GEROME-B (Algorithm 1).
+
+    ``pivots`` overrides the preferred pivot order (a sequence of (equation, variable) pairs).
+    Returns a :class:`CanonicalForm` with ``method="gerome-b"`` and the pivots used.
+    """
+    inputs = check_inputs(inputs)
+    dependent, independent = split_columns(fgm, inputs)
+    rows, cols = fgm.rows.names, fgm.cols.names
+    blocks: dict[tuple[str, str], np.ndarray | None] = {}
+    for e in rows:
+        for v in cols:
+            b = np.array(fgm.block(e, v))
+            blocks[e, v] = b if np.any(b) else None
+
+    prefs = tuple(pivots) if pivots is not None else pivot_preferences(inputs)
+    free_rows, free_cols = list(rows), list(dependent.names)
+    used: list[tuple[str, str]] = []
+    for _ in range(len(dependent.names)):
+        pivot = _choose_pivot(blocks, prefs, free_rows, free_cols)
+        if pivot is None:
+            raise NoPivotError(
+                "GEROME-B found no valid pivot (Definition 1: a square full-rank block, alone in its row "
+                f"and column, not a coefficient of an input) for equations {', '.join(free_rows)} and "
+                f"variables {', '.join(free_cols)}; pivots so far: "
+                + (", ".join(f"{e}/{v}" for e, v in used) or "none")
+            )
+        h, v = pivot
+        free_rows.remove(h)
+        free_cols.remove(v)
+        used.append(pivot)
+        # step (i): M^2_hh(Delta) with Delta = Phi_hh^-1
+        factor = scipy.linalg.lu_factor(blocks[h, v], check_finite=False)
+        for j in cols:
+            if blocks[h, j] is not None and j != v:
+                blocks[h, j] = scipy.linalg.lu_solve(factor, blocks[h, j], check_finite=False)
+        blocks[h, v] = np.eye(fgm.cols.size(v))
+        # step (ii): M^3_kh(Lambda) with Lambda = -Phi_kh for every other block row k
+        for k in rows:
+            lam = blocks[k, v] if k != h else None
+            if lam is None:
+                continue
+            for j in cols:
+                if j == v or blocks[h, j] is None:
+                    continue
+                update = lam @ blocks[h, j]
+                blocks[k, j] = -update if blocks[k, j] is None else blocks[k, j] - update
+            blocks[k, v] = None
+
+    row_of = {v: e for e, v in used}
+    phi_i = np.zeros((dependent.total, independent.total))
+    for x in dependent.names:
+        for i in independent.names:
+            b = blocks[row_of[x], i]
+            if b is not None:
+                phi_i[dependent.slice(x), independent.slice(i)] = b
+    phi_i.setflags(write=False)
+    return CanonicalForm(
+        phi_i=phi_i,
+        dependent=dependent,
+        independent=independent,
+        condition_number=None,
+        residual=residual_of(fgm.columns(dependent.names), phi_i, fgm.columns(independent.names)),
+        method="gerome-b",
+        pivots=tuple(used),
+    )
+
+
+def _choose_pivot(blocks, prefs, free_rows, free_cols):
+    for e, v in prefs:
+        if e in free_rows and v in free_cols and _full_rank(blocks[e, v]):
+            return e, v
+    for e in free_rows:
+        for v in free_cols:
+            if _full_rank(blocks[e, v]):
+                return e, v
+    return None

@@ -1,0 +1,134 @@
+"""Linear algebra for the solution space: nullspaces and reduced row echelon forms.
+
+Floating-point RREF decides "zero" with a tolerance; every function here takes it explicitly
+(or derives it from a relative tolerance and the matrix scale) and returns what it used. The
+exact counterparts use rational arithmetic (sympy) and are meant for small problems.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+
+__all__ = [
+    "DEFAULT_RTOL",
+    "rref",
+    "rref_exact",
+    "equilibrate",
+    "nullspace",
+    "rationalize",
+    "nullspace_exact",
+]
+
+#: default relative tolerance for ranks (singular values) and RREF pivots
+DEFAULT_RTOL = 1e-8
+
+
+def rref(A: np.ndarray, *, tol: float, ncols: int | None = None) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Reduced row echelon form of ``A`` by Gauss-Jordan elimination with partial pivoting.
+
+    Pivots are searched only in the first ``ncols`` columns (all by default), so that
+    ``rref([X | I], ncols=X.shape[1])`` also returns the row operations applied to X. An entry
+    of magnitude <= ``tol`` cannot be a pivot, and a column without a pivot is zeroed below the
+    pivot rows. Returns (R, pivot columns).
+    """
+    R = np.array(A, dtype=float)
+    m, n = R.shape
+    ncols = n if ncols is None else ncols
+    pivots: list[int] = []
+    row = 0
+    for col in range(ncols):
+        if row >= m:
+            break
+        k = row + int(np.argmax(np.abs(R[row:, col])))
+        if abs(R[k, col]) <= tol:
+            R[row:, col] = 0.0
+            continue
+        if k != row:
+            R[[row, k]] = R[[k, row]]
+        R[row] /= R[row, col]
+        others = np.arange(m) != row
+        R[others] -= np.outer(R[others, col], R[row])
+        R[others, col] = 0.0
+        pivots.append(col)
+        row += 1
+    return R, tuple(pivots)
+
+
+def rref_exact(A, *, ncols: int | None = None):
+    """Exact RREF of a sympy matrix; pivots limited to the first ``ncols`` columns.
+
+    Returns (R, pivot columns) with R a sympy Matrix.
+    """
+    import sympy
+
+    A = sympy.Matrix(A)
+    ncols = A.cols if ncols is None else ncols
+    if ncols == 0 or A.rows == 0:
+        return A, ()
+    # rref([A_left | I]) = [E A_left | E] with E the (invertible) product of the row operations
+    full, pivots = A[:, :ncols].row_join(sympy.eye(A.rows)).rref(pivots=True)
+    E = full[:, ncols:]
+    return E * A, tuple(p for p in pivots if p < ncols)
+
+
+def equilibrate(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Power-of-two row and column scalings (r, c) so that diag(r) A diag(c) has unit max-norm
+    rows and columns (one pass each). Scaling columns keeps every (non-)nullity pattern of the
+    nullspace: a solution y of the scaled system is dphi = c * y."""
+    absA = np.abs(A)
+    col = absA.max(axis=0)
+    c = np.where(col > 0, 2.0 ** -np.round(np.log2(np.where(col > 0, col, 1.0))), 1.0)
+    row = (absA * c).max(axis=1)
+    r = np.where(row > 0, 2.0 ** -np.round(np.log2(np.where(row > 0, row, 1.0))), 1.0)
+    return r, c
+
+
+def nullspace(A: np.ndarray, *, rtol: float = DEFAULT_RTOL) -> tuple[np.ndarray, int, dict]:
+    """Orthonormal nullspace basis of ``A`` by SVD, rank decided by ``rtol * sigma_max``.
+
+    Returns (basis of shape (ncols, nullity), rank, certificate) where the certificate holds
+    the absolute tolerance, the smallest kept and the largest dropped singular value.
+    """
+    A = np.asarray(A, dtype=float)
+    m, n = A.shape
+    if m == 0:
+        return np.eye(n), 0, {"tolerance": 0.0, "sigma_min_kept": None, "sigma_max_dropped": None}
+    _, s, Vt = np.linalg.svd(A, full_matrices=True)
+    tol = rtol * (s[0] if s.size else 0.0)
+    rank = int(np.sum(s > tol))
+    dropped = s[rank:]
+    cert = {
+        "tolerance": float(tol),
+        "sigma_max": float(s[0]) if s.size else 0.0,
+        "sigma_min_kept": float(s[rank - 1]) if rank else None,
+        "sigma_max_dropped": float(dropped[0]) if dropped.size else None,
+    }
+    return Vt[rank:].T.copy(), rank, cert
+
+
+def rationalize(A: np.ndarray, *, max_denominator: int = 10**6):
+    """``A`` as a sympy matrix of rationals, each entry the closest fraction with a denominator
+    of at most ``max_denominator``."""
+    import sympy
+
+    A = np.asarray(A, dtype=float)
+    return sympy.Matrix(
+        A.shape[0],
+        A.shape[1],
+        [sympy.Rational(*_pair(Fraction(float(x)).limit_denominator(max_denominator))) for x in A.ravel()],
+    )
+
+
+def _pair(f: Fraction) -> tuple[int, int]:
+    return f.numerator, f.denominator
+
+
+def nullspace_exact(A):
+    """Exact nullspace basis (columns) of a sympy matrix, and its rank."""
+    import sympy
+
+    vectors = A.nullspace()
+    basis = sympy.Matrix.hstack(*vectors) if vectors else sympy.zeros(A.cols, 0)
+    return basis, A.cols - len(vectors)

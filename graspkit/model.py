@@ -1,0 +1,158 @@
+"""The matrix-level grasp model: G, J, S, the stiffnesses and the preload derivative terms.
+
+Symbols and shapes follow the paper (Table 1) and MODEL_CONVENTIONS.md:
+
+========  =================  ===============================================================
+name      shape              meaning
+========  =================  ===============================================================
+G         (#w, c)            grasp matrix, ``w + G fc = 0`` (eq. 1)
+J         (c, #q)            hand Jacobian, ``tau = J^T fc`` (eq. 7)
+S         (#q, #sigma)       synergy matrix, ``dq_r = S dsigma`` (eq. 11); identity = fully actuated
+Kc        (c, c)             contact stiffness (eq. 9), block diagonal by contact
+Kq        (#q, #q)           joint stiffness (eq. 10)
+Ks        (#sigma, #sigma)   synergy stiffness K_sigma (eq. 13)
+Qj        (#q, #q)           d(J^T fc)/dq at constant fc (eq. 8)
+Uj        (#q, #w)           d(J^T fc)/du at constant fc (eq. 8)
+Ug        (#w, #w)           d(G fc)/du at constant fc (eq. 2)
+Sigma     (#sigma, #sigma)   d(S^T tau)/dsigma (eq. 12)
+========  =================  ===============================================================
+
+Every check happens once, here, at the boundary; the algebra downstream trusts the model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, ShapeError
+from .stiffness import as_stiffness
+
+__all__ = ["GraspModel"]
+
+
+def _array(value, name: str, shape: tuple[int, int], meaning: str) -> np.ndarray:
+    """A finite float matrix of exactly ``shape``; ``meaning`` spells the shape in symbols."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a numeric matrix of shape {meaning} = {shape}") from None
+    if array.ndim == 1 and 1 in shape and array.size == max(shape):
+        array = array.reshape(shape)
+    if array.ndim == 0 and shape == (1, 1):
+        array = array.reshape(1, 1)
+    if array.shape != shape:
+        raise ShapeError(f"{name} has shape {array.shape}; expected {meaning} = {shape}")
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"{name} has non-finite entries (nan or inf); expected finite values")
+    array = np.ascontiguousarray(array)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class GraspModel:
+    """A validated quasi-static grasp model (the inputs of eq. 14).
+
+    Construct with keyword arguments; stiffnesses may be scalars, diagonals, per-contact
+    blocks or full matrices (see :func:`graspkit.stiffness.as_stiffness`). ``S`` defaults to
+    the identity (fully actuated hand), the preload terms ``Qj, Uj, Ug, Sigma`` to zero.
+    ``contact_sizes`` gives c_i per contact (default: one block of size c).
+    """
+
+    G: np.ndarray
+    J: np.ndarray
+    Kc: object
+    Kq: object
+    Ks: object = None
+    S: np.ndarray | None = None
+    Qj: np.ndarray | None = None
+    Uj: np.ndarray | None = None
+    Ug: np.ndarray | None = None
+    Sigma: np.ndarray | None = None
+    contact_sizes: Sequence[int] | None = None
+    sizes: dict = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        G = np.asarray(self.G, dtype=float) if _numeric(self.G) else None
+        J = np.asarray(self.J, dtype=float) if _numeric(self.J) else None
+        if G is None or G.ndim != 2:
+            raise ShapeError(f"G must be a 2-D matrix of shape (#w, c); got {_describe(self.G)}")
+        if J is None or J.ndim != 2:
+            raise ShapeError(f"J must be a 2-D matrix of shape (c, #q); got {_describe(self.J)}")
+        nw, c = G.shape
+        nq = J.shape[1]
+        if nw == 0 or c == 0 or nq == 0:
+            raise ShapeError(f"G {G.shape} and J {J.shape} must be non-empty (#w, c, #q > 0)")
+        set_("G", _array(G, "G", (nw, c), "(#w, c)"))
+        set_("J", _array(J, "J", (c, nq), f"(c, #q) with c = {c} from G's columns"))
+        if self.S is None:
+            S = np.eye(nq)
+        else:
+            S = np.asarray(self.S, dtype=float) if _numeric(self.S) else None
+            if S is None or S.ndim not in (1, 2):
+                raise ShapeError(f"S must be a matrix of shape (#q, #sigma) with #q = {nq}; got {_describe(self.S)}")
+            if S.ndim == 1:
+                S = S.reshape(-1, 1)
+            if S.shape[0] != nq:
+                raise ShapeError(
+                    f"S has shape {S.shape}; expected (#q, #sigma) with #q = {nq} rows, one per hand joint"
+                )
+        ns = S.shape[1]
+        if ns == 0:
+            raise ShapeError("S has no columns; expected at least one synergy (#sigma >= 1)")
+        if ns > nq:
+            raise ShapeError(
+                f"S has {ns} synergies for {nq} joints; expected #sigma <= #q (use S = I for a fully actuated hand)"
+            )
+        set_("S", _array(S, "S", (nq, ns), "(#q, #sigma)"))
+
+        sizes_c = [c] if self.contact_sizes is None else [int(s) for s in self.contact_sizes]
+        if any(s <= 0 for s in sizes_c) or sum(sizes_c) != c:
+            raise ShapeError(
+                f"contact_sizes {list(sizes_c)} must be positive and add up to c = {c} (G's columns)"
+            )
+        set_("contact_sizes", tuple(sizes_c))
+        set_("Kc", as_stiffness(self.Kc, name="Kc", block_sizes=sizes_c))
+        set_("Kq", as_stiffness(self.Kq, name="Kq", block_sizes=[1] * nq))
+        if self.Ks is None:
+            raise InputError("Ks (the synergy stiffness K_sigma) is required: a scalar, a diagonal or a matrix")
+        set_("Ks", as_stiffness(self.Ks, name="Ks", block_sizes=[1] * ns))
+        for name, shape, meaning in (
+            ("Qj", (nq, nq), "(#q, #q)"),
+            ("Uj", (nq, nw), "(#q, #w)"),
+            ("Ug", (nw, nw), "(#w, #w)"),
+            ("Sigma", (ns, ns), "(#sigma, #sigma)"),
+        ):
+            value = getattr(self, name)
+            set_(name, _array(np.zeros(shape) if value is None else value, name, shape, meaning))
+        set_("sizes", {"fc": c, "tau": nq, "eta": ns, "u": nw, "q": nq, "sigma": ns, "w": nw, "sigma_r": ns})
+
+    @property
+    def n_contacts(self) -> int:
+        return len(self.contact_sizes)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The model's matrices by name (what a matrix file holds)."""
+        names = ("G", "J", "S", "Kc", "Kq", "Ks", "Qj", "Uj", "Ug", "Sigma")
+        out = {n: np.asarray(getattr(self, n)) for n in names}
+        out["contact_sizes"] = np.asarray(self.contact_sizes, dtype=int)
+        return out
+
+
+def _numeric(value) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _describe(value) -> str:
+    try:
+        return f"shape {np.shape(value)}"
+    except Exception:  # pragma: no cover - exotic objects
+        return type(value).__name__

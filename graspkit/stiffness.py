@@ -1,0 +1,98 @@
+"""Stiffness matrices in every form a user writes them.
+
+K_c is block diagonal with one c_i x c_i block per contact; K_q is #q x #q; K_sigma is
+#sigma x #sigma (MODEL_CONVENTIONS.md). :func:`as_stiffness` accepts
+
+- a scalar k                      -> k I
+- a vector of length n            -> its diagonal
+- a vector of one value a block   -> k_i I_{c_i} per block (per-contact stiffness)
+- a sequence of c_i x c_i blocks, or an array (nblocks, c, c) -> block diagonal
+- a full n x n matrix
+
+and checks that the result is finite, symmetric and positive definite. Units: [N/m] or
+[N m/rad] (whatever the model's lengths and angles are).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg
+
+from .errors import StiffnessError
+
+__all__ = ["as_stiffness"]
+
+_SYMMETRY_RTOL = 1e-9
+_DEFINITENESS_RTOL = 1e-12
+
+
+def as_stiffness(value, *, name: str, block_sizes: Sequence[int]) -> np.ndarray:
+    """Return the n x n stiffness matrix described by ``value``.
+
+    ``block_sizes`` partitions n = sum(block_sizes) (per-contact sizes c_i for K_c; all ones
+    for K_q and K_sigma). ``name`` is used in error messages.
+    """
+    sizes = [int(s) for s in block_sizes]
+    n = sum(sizes)
+    forms = (
+        "a scalar, a vector of length {n} (diagonal){per}, a list of per-block matrices, "
+        "or a full {n}x{n} matrix"
+    ).format(n=n, per=f", a vector of length {len(sizes)} (one value per contact)" if len(sizes) not in (n, 1) else "")
+    matrix = _to_matrix(value, name=name, sizes=sizes, forms=forms)
+    if not np.all(np.isfinite(matrix)):
+        raise StiffnessError(f"{name} has non-finite entries (nan or inf); expected finite values")
+    scale = float(np.max(np.abs(matrix))) if matrix.size else 0.0
+    if n and scale == 0.0:
+        raise StiffnessError(f"{name} is zero; a stiffness must be positive definite")
+    if n and np.max(np.abs(matrix - matrix.T)) > _SYMMETRY_RTOL * scale:
+        raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
+    if n:
+        eig = np.linalg.eigvalsh(0.5 * (matrix + matrix.T))
+        if eig[0] <= _DEFINITENESS_RTOL * max(eig[-1], 0.0):
+            kind = "negative" if eig[0] < 0 else "singular"
+            raise StiffnessError(
+                f"{name} is {kind} (smallest eigenvalue {eig[0]:.3g}); "
+                "a stiffness must be positive definite (every spring has a positive stiffness)"
+            )
+    matrix = np.ascontiguousarray(matrix, dtype=float)
+    matrix.setflags(write=False)
+    return matrix
+
+
+def _to_matrix(value, *, name: str, sizes: list[int], forms: str) -> np.ndarray:
+    n = sum(sizes)
+    if isinstance(value, (list, tuple)) and value and all(np.ndim(v) == 2 for v in value):
+        return _block_diag(value, name=name, sizes=sizes)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise StiffnessError(f"{name} must be numeric: {forms}") from None
+    if array.ndim == 0:
+        return float(array) * np.eye(n)
+    if array.ndim == 1:
+        if array.size == n:
+            return np.diag(array)
+        if array.size == len(sizes):
+            return np.diag(np.repeat(array, sizes))
+        raise StiffnessError(f"{name} has {array.size} entries; expected {forms}")
+    if array.ndim == 2:
+        if array.shape == (n, n):
+            return array
+        raise StiffnessError(f"{name} has shape {array.shape}; expected {forms}")
+    if array.ndim == 3:
+        return _block_diag(list(array), name=name, sizes=sizes)
+    raise StiffnessError(f"{name} has {array.ndim} dimensions; expected {forms}")
+
+
+def _block_diag(blocks, *, name: str, sizes: list[int]) -> np.ndarray:
+    if len(blocks) != len(sizes):
+        raise StiffnessError(f"{name} has {len(blocks)} blocks; expected one per contact ({len(sizes)})")
+    arrays = []
+    for i, (block, size) in enumerate(zip(blocks, sizes)):
+        block = np.asarray(block, dtype=float)
+        if block.shape != (size, size):
+            raise StiffnessError(f"{name} block {i} has shape {block.shape}; expected ({size}, {size})")
+        arrays.append(block)
+    return scipy.linalg.block_diag(*arrays)
