@@ -97,3 +97,17 @@ def seed_power_grasp_terms(ref: dict | None = None) -> dict:
         name = entry["hand_link"].split()[-1]  # "link of f1j4" -> "f1j4"
         contacts.append(PlanarContact(int(name[1]) - 1, int(name[3]) - 1, tuple(entry["point"]), tuple(entry["preload"])))
     return planar_terms(fingers, contacts, tuple(ref["object"]["center"]))
+
+
+def random_planar_hand(rng, *, fingers=2, joints=3, soft=False):
+    """A random planar hand: fingers of revolute-z joints, one or two contacts per finger."""
+    chains, contacts = [], []
+    for f in range(fingers):
+        base = np.array([np.cos(2 * np.pi * f / fingers), np.sin(2 * np.pi * f / fingers)]) * 2.0
+        chain = [tuple(base + rng.normal(scale=0.8, size=2)) for _ in range(joints)]
+        chains.append(chain)
+        for link in sorted({joints - 1, int(rng.integers(0, joints))}):
+            point = np.asarray(chain[link]) + rng.normal(scale=0.5, size=2)
+            size = 3 if soft and rng.random() < 0.5 else 2
+            contacts.append(PlanarContact(f, link, tuple(point), tuple(rng.normal(size=size))))
+    return planar_terms(chains, contacts, tuple(rng.normal(scale=0.3, size=2)))

@@ -1,0 +1,196 @@
+"""The whole quasi-static analysis of one grasp model, and its report.
+
+:func:`analyze` chains the stages (FGM -> canonical form -> decomposition -> response);
+:class:`Analysis` holds every result with its certificates and renders them as text
+(:meth:`Analysis.report`) or as a JSON-ready document (:meth:`Analysis.to_dict`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .canonical import DEFAULT_INPUTS, CanonicalForm, canonical_form, check_inputs
+from .decomposition import TASKS, Decomposition, decompose
+from .errors import InputError
+from .fgm import FGM, assemble_fgm
+from .gerome import gerome_b
+from .linalg import DEFAULT_RTOL
+from .model import GraspModel
+
+__all__ = ["Analysis", "analyze", "METHODS"]
+
+METHODS = ("lu", "gerome-b")
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Results of :func:`analyze`. ``response`` is None when no input was given."""
+
+    model: GraspModel
+    fgm: FGM
+    canonical: CanonicalForm
+    decomposition: Decomposition
+    given: dict[str, np.ndarray] = field(default_factory=dict)
+    response: dict[str, np.ndarray] | None = None
+    source: str | None = None
+    extra: dict = field(default_factory=dict)
+
+    # --- JSON ------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        cf, dec = self.canonical, self.decomposition
+        doc: dict = {"source": self.source, "sizes": dict(self.model.sizes)}
+        doc["n_contacts"] = self.model.n_contacts
+        doc["contact_sizes"] = list(self.model.contact_sizes)
+        doc.update(self.extra)
+        doc["fgm"] = {
+            "rows": self.fgm.shape[0],
+            "cols": self.fgm.shape[1],
+            "rank": dec.rank,
+            "full_row_rank": dec.rank == self.fgm.shape[0],
+            "row_blocks": dict(zip(self.fgm.rows.names, self.fgm.rows.sizes)),
+            "col_blocks": dict(zip(self.fgm.cols.names, self.fgm.cols.sizes)),
+        }
+        doc["tolerances"] = dec.tolerances
+        doc["solution_space_dim"] = dec.solution_space_dim
+        doc["subspaces"] = {
+            name: {
+                "dim": s.dim,
+                "zero": list(s.zero),
+                "nonzero": list(s.nonzero),
+                "basis": {k: _rows(v) for k, v in s.blocks().items()},
+            }
+            for name, s in dec.subspaces.items()
+        }
+        doc["canonical"] = {
+            "inputs": list(cf.inputs),
+            "method": cf.method,
+            "condition_number": cf.condition_number,
+            "residual": cf.residual,
+            "W": {k: _rows(v) for k, v in cf.W.items()},
+            "R": {k: _rows(v) for k, v in cf.R.items()},
+        }
+        doc["grasp_compliance"] = _rows(cf.grasp_compliance) if cf.inputs[0] == "w" else None
+        doc["properties"] = {name: _rows(value) for name, value in _properties(cf).items()}
+        if self.response is not None:
+            doc["input"] = {k: v.tolist() for k, v in self.given.items()}
+            doc["response"] = {k: v.tolist() for k, v in self.response.items()}
+        return doc
+
+    # --- text ------------------------------------------------------------------------------
+    def report(self) -> str:
+        cf, dec, sz = self.canonical, self.decomposition, self.model.sizes
+        out: list[str] = []
+        add = out.append
+        add(f"graspkit analysis{f' of {self.source}' if self.source else ''}")
+        add("sizes: " + "  ".join(f"#{k}={v}" for k, v in sz.items()) + f"  ({self.model.n_contacts} contacts)")
+        for line in self.extra.get("report_lines", []):
+            add(line)
+        r, c = self.fgm.shape
+        rank_note = "full row rank" if dec.rank == r else f"RANK DEFICIENT by {r - dec.rank}"
+        tol = dec.tolerances
+        add(f"FGM (eq. 14): {r} x {c}, rank {dec.rank} ({rank_note})")
+        add(
+            f"  tolerances: rtol {tol['rtol']:.1e}, rank {tol['rank_tolerance']:.2e} on the equilibrated FGM"
+            f" (smallest kept singular value {_g(tol['sigma_min_kept'])}), RREF pivots {tol['rref_tolerance']:.2e}"
+            f" [{tol['method']}]"
+        )
+        add(f"solution space: dim {dec.solution_space_dim} (#w + #sigma = {sz['w'] + sz['sigma']})")
+        add("subspaces (Sec. 4.1):")
+        for name, s in dec.subspaces.items():
+            desc = TASKS[name].description if name in TASKS else ""
+            add(f"  {name.replace('_', ' '):22s} {s.dim:3d}   {desc}")
+        inputs = ", ".join("d" + i for i in cf.inputs)
+        cond = f"cond(Phi_d*) {cf.condition_number:.3g}, " if cf.condition_number is not None else ""
+        add(f"canonical form (eq. 19), inputs {inputs} [{cf.method}]: {cond}residual {cf.residual:.1e}")
+        zero = dec.tolerances["rtol"] * max(float(np.max(np.abs(cf.phi_i))), 1.0) if cf.phi_i.size else 0.0
+        for name, value in _properties(cf).items():
+            value = np.where(np.abs(value) <= zero, 0.0, value)
+            rank = int(np.linalg.matrix_rank(value, tol=zero)) if value.size else 0
+            add(f"  {name.replace('_', ' ')} {value.shape[0]}x{value.shape[1]}, rank {rank} (tolerance {zero:.1e}):")
+            add(_indent(_fmt(value)))
+        if self.response is not None:
+            given = ", ".join(f"d{k} = {_fmt(v)}" for k, v in self.given.items()) or "zero"
+            add(f"response (eq. 18) to {given}:")
+            for k, v in self.response.items():
+                add(f"  d{k:8s}= {_fmt(v)}")
+        return "\n".join(out)
+
+
+def _properties(cf: CanonicalForm) -> dict[str, np.ndarray]:
+    props = {"controllable_internal_forces": cf.controllable_internal_forces}
+    if cf.inputs[0] == "w":
+        props["contact_force_transmission"] = cf.contact_force_transmission
+        props["controllable_object_displacements"] = cf.controllable_object_displacements
+        props["grasp_compliance"] = cf.grasp_compliance
+    else:
+        props["grasp_stiffness"] = cf.grasp_stiffness
+    return props
+
+
+def _rows(a: np.ndarray) -> list:
+    return np.asarray(a, dtype=float).tolist()
+
+
+def _g(x) -> str:
+    return "n/a" if x is None else f"{x:.3g}"
+
+
+def _fmt(a: np.ndarray) -> str:
+    a = np.asarray(a, dtype=float)
+    a = np.where(np.abs(a) < 5e-5 * max(float(np.max(np.abs(a))) if a.size else 0.0, 1e-300), 0.0, a) + 0.0
+    return np.array2string(a, precision=4, suppress_small=True, max_line_width=110)
+
+
+def _indent(text: str, pad: str = "    ") -> str:
+    return "\n".join(pad + line for line in text.splitlines())
+
+
+def analyze(
+    model: GraspModel,
+    *,
+    inputs=DEFAULT_INPUTS,
+    values: Mapping[str, object] | None = None,
+    rtol: float = DEFAULT_RTOL,
+    exact: bool = False,
+    method: str = "lu",
+    source: str | None = None,
+    extra: dict | None = None,
+) -> Analysis:
+    """Run FGM, canonical form (``method`` "lu" or "gerome-b") and decomposition on ``model``.
+
+    ``values`` maps input names (``w``/``u`` and ``sigma_r``/``eta``, with or without a
+    leading ``d``) to vectors; when given, the response of eq. (18) is computed and an input
+    choice that includes them is used (e.g. ``du`` makes u an input). A missing input is zero.
+    """
+    if method not in METHODS:
+        raise InputError(f"method {method!r} is unknown; expected one of {', '.join(METHODS)}")
+    given = {(key[1:] if key in ("dw", "du", "dsigma_r", "deta") else key): v for key, v in (values or {}).items()}
+    inputs = list(check_inputs(inputs))
+    for name in given:
+        if name in ("u", "w"):
+            inputs[0] = name
+        elif name in ("eta", "sigma_r"):
+            inputs[1] = name
+        else:
+            raise InputError(f"d{name} cannot be an input; the inputs are dw or du, and dsigma_r or deta")
+    if "u" in given and "w" in given or "eta" in given and "sigma_r" in given:
+        raise InputError("give dw or du, and dsigma_r or deta, not both of a pair (footnote 5)")
+    fgm = assemble_fgm(model)
+    solve = canonical_form if method == "lu" else gerome_b
+    cf = solve(fgm, inputs=tuple(inputs))
+    dec = decompose(fgm, rtol=rtol, exact=exact)
+    response = None
+    vectors = {}
+    if given:
+        for name, value in given.items():
+            v = np.asarray(value, dtype=float).ravel()
+            if v.size != model.sizes[name]:
+                raise InputError(f"d{name} has {v.size} entries; expected #{name} = {model.sizes[name]}")
+            if not np.all(np.isfinite(v)):
+                raise InputError(f"d{name} has non-finite entries; expected finite values")
+            vectors[name] = v
+        response = cf.response(vectors)
+    return Analysis(model, fgm, cf, dec, vectors, response, source, dict(extra or {}))

@@ -1,0 +1,95 @@
+"""The ``graspkit`` command line: a thin face over :mod:`graspkit.analysis`.
+
+    graspkit analyze FILE [--json] [--dw a,b,..] [--dsigma-r a,b,..] [--du ..] [--deta ..]
+                          [--rtol R] [--exact] [--method lu|gerome-b]
+
+FILE is a matrix file (``.npz`` or ``.mat``, see :mod:`graspkit.matrixfile`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import GraspkitError, InputError
+from .linalg import DEFAULT_RTOL
+
+VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta")
+
+
+def _vector(text: str) -> list[float]:
+    try:
+        values = [float(x) for x in text.replace(" ", "").split(",") if x != ""]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers like 1,0,-0.5; got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one number")
+    return values
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="graspkit",
+        description="Quasi-static analysis of robotic hands underactuated by soft synergies.",
+    )
+    parser.add_argument("--version", action="version", version=f"graspkit {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    a = sub.add_parser(
+        "analyze",
+        help="FGM, canonical form and solution-space decomposition of a grasp",
+        description="Analyze a grasp given as a matrix file (.npz or .mat holding G, J, S, Kc, Kq, Ks "
+        "and optionally Qj, Uj, Ug, Sigma).",
+    )
+    a.add_argument("file", metavar="FILE", help="matrix file (.npz or .mat)")
+    a.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
+    a.add_argument("--dw", type=_vector, metavar="a,b,..", help="external wrench variation (input)")
+    a.add_argument("--du", type=_vector, metavar="a,b,..", help="object displacement as input instead of dw")
+    a.add_argument("--dsigma-r", type=_vector, metavar="a,b,..", help="synergy reference variation (input)")
+    a.add_argument("--deta", type=_vector, metavar="a,b,..", help="synergy force as input instead of dsigma_r")
+    a.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"relative rank tolerance (default {DEFAULT_RTOL:g})")
+    a.add_argument("--exact", action="store_true", help="exact rational RREF (sympy; small problems)")
+    a.add_argument("--method", choices=("lu", "gerome-b"), default="lu", help="how the canonical form is computed")
+    return parser
+
+
+def _join_negative_vectors(argv: Sequence[str]) -> list[str]:
+    """Let ``--dw -1,0,0`` through: argparse would take ``-1,0,0`` for an option."""
+    out, it = [], iter(argv)
+    for token in it:
+        if token in VECTOR_OPTIONS:
+            nxt = next(it, None)
+            out.append(token if nxt is None else f"{token}={nxt}")
+        else:
+            out.append(token)
+    return out
+
+
+def cmd_analyze(args) -> int:
+    from .analysis import analyze
+    from .matrixfile import load_matrix_file
+
+    values = {k: getattr(args, k) for k in ("dw", "du", "dsigma_r", "deta") if getattr(args, k) is not None}
+    model = load_matrix_file(args.file, warn=lambda m: print(f"graspkit: warning: {m}", file=sys.stderr))
+    result = analyze(model, values=values, rtol=args.rtol, exact=args.exact, method=args.method, source=args.file)
+    print(json.dumps(result.to_dict(), indent=1) if args.json else result.report())
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(_join_negative_vectors(sys.argv[1:] if argv is None else argv))
+    try:
+        if args.command == "analyze":
+            if not (0 < args.rtol < 1):
+                raise InputError(f"--rtol must be in (0, 1); got {args.rtol}")
+            return cmd_analyze(args)
+    except GraspkitError as exc:
+        print(f"graspkit: error: {exc}", file=sys.stderr)
+        return 2
+    return 2  # pragma: no cover - argparse enforces a command
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""Matrix files: a grasp model stored as named arrays in ``.npz`` or MATLAB ``.mat``.
+
+Array names: ``G, J, Kc, Kq, Ks`` (required), ``S`` (default identity: fully actuated),
+``Qj, Uj, Ug, Sigma`` (default zero) and ``contact_sizes`` (c_i per contact, needed for
+per-contact stiffness blocks; default one block). Stiffnesses may be stored as a scalar, a
+vector (diagonal, or one value per contact), a (ncontacts, c_i, c_i) stack or a full matrix.
+``.npz`` files are read with ``allow_pickle=False``: an array of Python objects is refused,
+never unpickled.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, MatrixFileError
+from .model import GraspModel
+
+__all__ = ["REQUIRED", "OPTIONAL", "SUFFIXES", "read_arrays", "load_matrix_file", "save_matrix_file"]
+
+REQUIRED = ("G", "J", "Kc", "Kq", "Ks")
+OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes")
+SUFFIXES = (".npz", ".mat")
+_STIFFNESS = ("Kc", "Kq", "Ks")
+
+
+def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of a ``.npz`` or ``.mat`` file by name, with clear errors for bad files."""
+    path = Path(path)
+    if path.suffix.lower() not in SUFFIXES:
+        raise MatrixFileError(f"{path}: unknown file type {path.suffix!r}; expected one of {', '.join(SUFFIXES)}")
+    if not path.is_file():
+        raise MatrixFileError(f"{path}: no such file")
+    if path.suffix.lower() == ".npz":
+        if not zipfile.is_zipfile(path):
+            raise MatrixFileError(f"{path}: not a readable .npz archive (not a zip file; write it with numpy.savez)")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return {k: _plain(data, k, path) for k in data.files}
+        except (zipfile.BadZipFile, OSError, EOFError) as exc:
+            raise MatrixFileError(f"{path}: not a readable .npz archive ({exc})") from None
+    import scipy.io
+
+    try:
+        data = scipy.io.loadmat(str(path), squeeze_me=False)
+    except NotImplementedError:
+        raise MatrixFileError(f"{path}: MATLAB v7.3 (HDF5) files are not supported; save with -v7") from None
+    except Exception as exc:  # scipy raises ValueError, TypeError, struct.error... on corrupt files
+        raise MatrixFileError(f"{path}: not a readable MATLAB .mat file ({exc})") from None
+    out = {}
+    for key, value in data.items():
+        if key.startswith("__"):
+            continue
+        if not isinstance(value, np.ndarray) or value.dtype.kind not in "biuf":
+            raise MatrixFileError(f"{path}: variable {key!r} is not a numeric array (MATLAB class {type(value).__name__})")
+        out[key] = value
+    return out
+
+
+def _plain(data, key: str, path: Path) -> np.ndarray:
+    try:
+        array = data[key]
+    except ValueError:
+        raise MatrixFileError(
+            f"{path}: array {key!r} holds Python objects; graspkit reads numeric arrays only and never unpickles"
+        ) from None
+    if array.dtype.kind not in "biuf":
+        raise MatrixFileError(f"{path}: array {key!r} has dtype {array.dtype}; expected a numeric array")
+    return array
+
+
+def _stiffness_value(array: np.ndarray):
+    if array.size == 1:
+        return float(array.reshape(()))
+    if array.ndim == 2 and min(array.shape) == 1:
+        return array.ravel()
+    return array
+
+
+def load_matrix_file(path: str | Path, *, warn=None) -> GraspModel:
+    """Read a grasp model from a matrix file. ``warn(message)`` receives notes on ignored arrays."""
+    path = Path(path)
+    arrays = read_arrays(path)
+    missing = [n for n in REQUIRED if n not in arrays]
+    if missing:
+        raise MatrixFileError(
+            f"{path}: missing array(s) {', '.join(missing)}; a matrix file holds {', '.join(REQUIRED)} "
+            f"and optionally {', '.join(OPTIONAL)} (found: {', '.join(sorted(arrays)) or 'none'})"
+        )
+    ignored = sorted(set(arrays) - set(REQUIRED) - set(OPTIONAL))
+    if ignored and warn is not None:
+        warn(f"{path}: ignored array(s) {', '.join(ignored)} (known: {', '.join(REQUIRED + OPTIONAL)})")
+    kwargs = {}
+    for name in REQUIRED + OPTIONAL:
+        if name not in arrays:
+            continue
+        value = arrays[name]
+        if name in _STIFFNESS:
+            value = _stiffness_value(value)
+        elif name == "contact_sizes":
+            value = [int(v) for v in np.asarray(value).ravel()]
+        kwargs[name] = value
+    try:
+        return GraspModel(**kwargs)
+    except InputError as exc:
+        raise MatrixFileError(f"{path}: {exc}") from None
+
+
+def save_matrix_file(path: str | Path, model: GraspModel, *, force: bool = False, extra: dict | None = None) -> Path:
+    """Write ``model`` to ``path`` (``.npz`` or ``.mat``); refuses to overwrite unless ``force``."""
+    path = Path(path)
+    if path.suffix.lower() not in SUFFIXES:
+        raise MatrixFileError(f"{path}: unknown file type {path.suffix!r}; expected one of {', '.join(SUFFIXES)}")
+    if path.exists() and not force:
+        raise MatrixFileError(f"{path} exists; refusing to overwrite it (pass force=True, or --force)")
+    arrays = dict(model.arrays(), **(extra or {}))
+    if path.suffix.lower() == ".npz":
+        np.savez(path, **arrays)
+    else:
+        import scipy.io
+
+        scipy.io.savemat(str(path), arrays)
+    return path
