@@ -44,7 +44,7 @@ class Analysis:
         doc: dict = {"source": self.source, "sizes": dict(self.model.sizes)}
         doc["n_contacts"] = self.model.n_contacts
         doc["contact_sizes"] = list(self.model.contact_sizes)
-        doc.update(self.extra)
+        doc.update({k: v for k, v in self.extra.items() if k != "report_lines"})
         doc["fgm"] = {
             "rows": self.fgm.shape[0],
             "cols": self.fgm.shape[1],
@@ -114,8 +114,9 @@ class Analysis:
         if self.response is not None:
             given = ", ".join(f"d{k} = {_fmt(v)}" for k, v in self.given.items()) or "zero"
             add(f"response (eq. 18) to {given}:")
+            floor = dec.tolerances["rtol"] * max((float(np.max(np.abs(v))) for v in self.response.values() if v.size), default=0.0)
             for k, v in self.response.items():
-                add(f"  d{k:8s}= {_fmt(v)}")
+                add(f"  d{k:8s}= {_fmt(np.where(np.abs(v) <= floor, 0.0, v))}")
         return "\n".join(out)
 
 

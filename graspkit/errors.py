@@ -14,6 +14,8 @@ __all__ = [
     "MatrixFileError",
     "SingularFGMError",
     "NoPivotError",
+    "SpecError",
+    "SceneError",
 ]
 
 
@@ -51,3 +53,11 @@ class SingularFGMError(GraspkitError):
 
 class NoPivotError(GraspkitError):
     """GEROME-B found no block satisfying Definition 1 for the remaining equations."""
+
+
+class SpecError(InputError):
+    """A grasp spec (TOML) has an unknown key, a wrong type or a value outside its choices."""
+
+
+class SceneError(GraspkitError):
+    """The MJCF scene does not fit the spec (does not compile, unknown body, no contact...)."""

@@ -1,0 +1,210 @@
+"""Extraction of G, J and the preload derivative terms Q_j, U_j, U_g from a MuJoCo model.
+
+Every contact is a pair of *material points* fixed at the reference (MODEL_CONVENTIONS.md):
+``r_hand`` in the hand link's frame and ``r_object`` in the object's frame, with a contact
+frame ``R_c`` (columns n, t1, t2) attached to the object. At a configuration (q, u):
+
+    R_c(u)   = R_o(u) R_o(0)^T R_c(0)
+    J(q, u)  rows of contact i = B_i [R_c^T jacp_h; R_c^T jacr_h]   (hand dofs)
+    G(u)^T   rows of contact i = B_i [R_c^T jacp_o; R_c^T jacr_o]   (object chain dofs)
+
+with jacp/jacr from ``mj_jac`` at the hand point (default ``point="material"``: the hand's
+material point; ``"coincident"``: the hand point that coincides with the object's material
+point) and at the object's material point. B_i selects the contact model's components.
+Then, at constant fc (components constant in the object-attached frames),
+
+    Q_j = d(J^T fc)/dq,   U_j = d(J^T fc)/du,   U_g = d(G fc)/du
+
+by central differences over (q, u): each hand or chain dof is moved by +-h with
+``mj_integratePos``, and only ``mj_kinematics`` + ``mj_comPos`` are evaluated (contacts are never
+re-detected). With ``error_estimate`` the differences are repeated at h/2; the result is the
+Richardson extrapolation (4 D(h/2) - D(h)) / 3 and the reported error max |D(h/2) - D(h)| / 3,
+the estimated error of the plain difference at h/2 and a bound for the extrapolated value.
+Default steps: h = 1e-3 with the error estimate (the extrapolation is O(h^4)), 1e-5 without.
+With ``wrench="object"`` w is expressed in the object-attached frame and U_g = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .contacts import selection
+
+__all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "jacobians", "extract"]
+
+
+@dataclass(frozen=True)
+class MaterialContact:
+    """A contact as two material points and an object-attached frame."""
+
+    hand_body: int
+    object_body: int
+    r_hand: np.ndarray  # (3,) in the hand body frame
+    r_object: np.ndarray  # (3,) in the object body frame
+    frame: np.ndarray  # (3, 3) contact axes as columns, world, at the reference
+    B: np.ndarray  # (c_i, 6) component selection
+
+    @property
+    def size(self) -> int:
+        return self.B.shape[0]
+
+
+class Kinematics:
+    """Moves the analysis model's hand and chain dofs away from the reference.
+
+    Owns an ``MjData``; :meth:`move` evaluates ``mj_kinematics`` and ``mj_comPos``, which is
+    all that ``mj_jac`` needs.
+    """
+
+    def __init__(self, model: mujoco.MjModel, qpos_ref: np.ndarray, hand_dofs, object_dofs):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.qpos_ref = np.array(qpos_ref, dtype=float)
+        self.hand_dofs = np.asarray(hand_dofs, dtype=int)
+        self.object_dofs = np.asarray(object_dofs, dtype=int)
+        self._qvel = np.zeros(model.nv)
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self.R_object_ref: dict[int, np.ndarray] = {}  # object body -> rotation at the reference
+
+    def move(self, dq=None, du=None) -> None:
+        v = self._qvel
+        v[:] = 0.0
+        if dq is not None:
+            v[self.hand_dofs] = dq
+        if du is not None:
+            v[self.object_dofs] = du
+        qpos = self.data.qpos
+        qpos[:] = self.qpos_ref
+        mujoco.mj_integratePos(self.model, qpos, v, 1.0)
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+
+    def jac(self, point: np.ndarray, body: int) -> np.ndarray:
+        """(6, nv): [jacp; jacr] of ``body`` at the world ``point``."""
+        mujoco.mj_jac(self.model, self.data, self._jacp, self._jacr, point, body)
+        return np.vstack([self._jacp, self._jacr])
+
+
+def material_contacts(model, data, contacts, frames, models) -> list[MaterialContact]:
+    """Material points of detected contacts; ``data`` at the reference, kinematics done."""
+    out = []
+    for c, frame, name in zip(contacts, frames, models):
+        Rh = data.xmat[c.hand_body].reshape(3, 3)
+        Ro = data.xmat[c.object_body].reshape(3, 3)
+        out.append(
+            MaterialContact(
+                c.hand_body, c.object_body,
+                Rh.T @ (c.point - data.xpos[c.hand_body]),
+                Ro.T @ (c.point - data.xpos[c.object_body]),
+                np.asarray(frame, dtype=float), selection(name),
+            )
+        )
+    return out
+
+
+def jacobians(kin: Kinematics, contacts: list[MaterialContact], *, point: str = "material"):
+    """(J, G^T) at the current configuration of ``kin``: shapes (c, #q) and (c, #u)."""
+    d = kin.data
+    J_rows, Gt_rows = [], []
+    for c in contacts:
+        Ro = d.xmat[c.object_body].reshape(3, 3)
+        Ro_ref = kin.R_object_ref[c.object_body]
+        Rc = Ro @ Ro_ref.T @ c.frame
+        p_obj = d.xpos[c.object_body] + Ro @ c.r_object
+        if point == "material":
+            p_hand = d.xpos[c.hand_body] + d.xmat[c.hand_body].reshape(3, 3) @ c.r_hand
+        else:
+            p_hand = p_obj
+        rot = np.zeros((6, 6))
+        rot[:3, :3] = rot[3:, 3:] = Rc.T
+        Jh = kin.jac(p_hand, c.hand_body)[:, kin.hand_dofs]
+        Jo = kin.jac(p_obj, c.object_body)[:, kin.object_dofs]
+        J_rows.append(c.B @ rot @ Jh)
+        Gt_rows.append(c.B @ rot @ Jo)
+    return np.vstack(J_rows), np.vstack(Gt_rows)
+
+
+@dataclass(frozen=True)
+class Extraction:
+    """Terms extracted at the reference, with the finite-difference certificate."""
+
+    G: np.ndarray
+    J: np.ndarray
+    Qj: np.ndarray
+    Uj: np.ndarray
+    Ug: np.ndarray
+    steps: np.ndarray  # (#q + #u,) the step used per dof [rad or m]
+    error: dict  # name -> estimated max abs error (None without error_estimate)
+
+    def certificate(self) -> dict:
+        return {
+            "method": "central differences" + (" with step halving (Richardson)" if self.error["Qj"] is not None else ""),
+            "step_hand": self.steps[: self.J.shape[1]].tolist(),
+            "step_object": self.steps[self.J.shape[1] :].tolist(),
+            "error_estimate": dict(self.error),
+        }
+
+
+def extract(
+    kin: Kinematics,
+    contacts: list[MaterialContact],
+    fc: np.ndarray,
+    *,
+    step: float | None = None,
+    error_estimate: bool = True,
+    point: str = "material",
+    wrench: str = "world",
+) -> Extraction:
+    """G, J at the reference and Q_j, U_j, U_g by central differences (see the module doc)."""
+    m = kin.model
+    nq, nu = kin.hand_dofs.size, kin.object_dofs.size
+    extent = float(m.stat.extent) or 1.0
+    step = (1e-3 if error_estimate else 1e-5) if step is None else step
+    dofs = np.concatenate([kin.hand_dofs, kin.object_dofs])
+    jnt = m.dof_jntid[dofs]
+    steps = np.where(m.jnt_type[jnt] == mujoco.mjtJoint.mjJNT_SLIDE, step * extent, step)
+    kin.move()
+    kin.R_object_ref = {c.object_body: kin.data.xmat[c.object_body].reshape(3, 3).copy() for c in contacts}
+    J, Gt = jacobians(kin, contacts, point=point)
+
+    def terms(scale: float):
+        Qj = np.zeros((nq, nq))
+        Uj = np.zeros((nq, nu))
+        Ug = np.zeros((nu, nu))
+        for k in range(nq + nu):
+            h = steps[k] * scale
+            vals = []
+            for sign in (1.0, -1.0):
+                e = np.zeros(nq + nu)
+                e[k] = sign * h
+                kin.move(e[:nq], e[nq:])
+                Jk, Gtk = jacobians(kin, contacts, point=point)
+                vals.append((Jk.T @ fc, Gtk.T @ fc))
+            dtau = (vals[0][0] - vals[1][0]) / (2 * h)
+            dw = (vals[0][1] - vals[1][1]) / (2 * h)
+            if k < nq:
+                Qj[:, k] = dtau
+            else:
+                Uj[:, k - nq] = dtau
+                Ug[:, k - nq] = dw
+        return Qj, Uj, Ug
+
+    coarse = terms(1.0)
+    error = {"Qj": None, "Uj": None, "Ug": None}
+    result = coarse
+    if error_estimate:
+        fine = terms(0.5)
+        result = tuple((4 * f - c) / 3 for f, c in zip(fine, coarse))
+        error = {
+            n: float(np.max(np.abs(f - c))) / 3 if f.size else 0.0 for n, f, c in zip(("Qj", "Uj", "Ug"), fine, coarse)
+        }
+    kin.move()
+    Qj, Uj, Ug = result
+    if wrench == "object":
+        Ug = np.zeros_like(Ug)
+        error["Ug"] = 0.0 if error_estimate else None
+    return Extraction(Gt.T.copy(), J, Qj, Uj, Ug, steps, error)

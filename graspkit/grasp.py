@@ -1,0 +1,257 @@
+"""From a grasp spec to a grasp model: the MuJoCo pipeline in one call.
+
+:func:`load_grasp` reads the spec, builds the :class:`~graspkit.scene.Scene`, turns the
+detected contacts into material points with frames and contact models, sets the preload
+(given, zero, or measured with ``mj_contactForce`` and rotated into graspkit's frames), extracts
+G, J, Q_j, U_j, U_g, and assembles a :class:`~graspkit.model.GraspModel` whose stiffnesses
+come from the spec or, where it is silent, from the MJCF (each source reported).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .contacts import ContactInfo, contact_frame
+from .errors import InputError, SpecError
+from .extraction import Extraction, Kinematics, extract, material_contacts
+from .model import GraspModel
+from .scene import Scene, load_scene
+from .spec import GraspSpec, load_spec
+
+__all__ = ["Grasp", "load_grasp"]
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A grasp extracted from an MJCF scene: the model and what it was made of."""
+
+    spec: GraspSpec
+    model: GraspModel
+    contacts: tuple[ContactInfo, ...]
+    joints: tuple[str, ...]
+    extraction: Extraction
+    fc: np.ndarray
+    w0: np.ndarray
+    sources: dict = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+    scene: Scene | None = field(default=None, repr=False, compare=False)
+
+    def matrices(self) -> dict[str, np.ndarray]:
+        m = self.model
+        return {n: np.asarray(getattr(m, n)) for n in ("G", "J", "Qj", "Uj", "Ug", "Kc", "Kq", "Ks", "S")}
+
+    def report_lines(self) -> list[str]:
+        lines = [f"scene: {self.spec.mjcf} (object {self.spec.object!r}, {'planar' if self.spec.planar else 'spatial'})"]
+        lines.append(f"joints (q order): {', '.join(self.joints)}")
+        lines.append("contacts (fc order):")
+        for c in self.contacts:
+            lines.append(
+                f"  {c.index}: {c.hand_body} -> {c.object_body} at {np.round(c.point, 4).tolist()}, "
+                f"normal {np.round(c.normal, 4).tolist()}, {c.model}, preload {np.round(c.preload, 4).tolist()}"
+            )
+        lines.append("stiffness: " + "; ".join(f"{k} {v}" for k, v in self.sources.items()))
+        err = self.extraction.error
+        if err["Qj"] is not None:
+            lines.append(
+                "derivative terms: central differences, step halving error estimate "
+                + ", ".join(f"{k} {v:.1e}" for k, v in err.items())
+            )
+        lines.extend(f"note: {n}" for n in self.notes)
+        return lines
+
+    def extra(self, *, matrices: bool = False) -> dict:
+        """What the analysis JSON adds for a spec: contacts, joints, sources and certificates."""
+        doc = {
+            "spec": str(self.spec.path),
+            "mjcf": str(self.spec.mjcf),
+            "planar": self.spec.planar,
+            "contacts": [c.to_dict() for c in self.contacts],
+            "joints": list(self.joints),
+            "reference_wrench": self.w0.tolist(),
+            "stiffness_sources": dict(self.sources),
+            "conventions": {"jacobian": self.spec.conventions.jacobian, "wrench": self.spec.conventions.wrench},
+            "extraction": self.extraction.certificate(),
+            "notes": list(self.notes),
+            "report_lines": self.report_lines(),
+        }
+        if matrices:
+            doc["matrices"] = {k: v.tolist() for k, v in self.matrices().items()}
+        return doc
+
+
+def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] | None = None) -> Grasp:
+    """Extract the grasp model that ``spec`` (a :class:`GraspSpec` or a TOML path) describes."""
+    spec = spec if isinstance(spec, GraspSpec) else load_spec(spec)
+    scene = load_scene(spec, progress=progress)
+    m, d = scene.model, scene.data
+    notes = list(scene.notes)
+    models = _contact_models(spec, scene)
+    frames = [contact_frame(c.normal, c.tangent, frames=spec.contacts.frames, planar=spec.planar) for c in scene.contacts]
+    material = material_contacts(m, d, scene.contacts, frames, models)
+    sizes = [mc.size for mc in material]
+    fc_blocks = _preload(spec, scene, frames, material, notes)
+    fc = np.concatenate(fc_blocks)
+    kin = Kinematics(m, scene.qpos_ref, scene.hand_dofs, scene.object_dofs)
+    ex = extract(
+        kin, material, fc,
+        step=spec.extraction.step, error_estimate=spec.extraction.error_estimate,
+        point=spec.conventions.jacobian, wrench=spec.conventions.wrench,
+    )
+    sources: dict[str, str] = {}
+    Kc = _kc(spec, scene, material, sources)
+    Kq = _kq(spec, scene, sources)
+    if spec.stiffness.ks is None:
+        raise SpecError(
+            f"{spec.path}: stiffness.ks (the synergy stiffness K_sigma) is missing; no MJCF element states it. "
+            "Give a number, a diagonal or a matrix"
+        )
+    sources["Ks"] = "from the spec"
+    nq = len(scene.hand_joints)
+    S = spec.S
+    if S is not None and S.shape[0] != nq:
+        raise SpecError(
+            f"{spec.path}: synergy.S has {S.shape[0]} rows; expected one per hand joint ({nq}: {', '.join(scene.hand_joint_names)})"
+        )
+    try:
+        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, S=S, Kc=Kc, Kq=Kq, Ks=spec.stiffness.ks,
+                           contact_sizes=sizes)
+    except InputError as exc:
+        raise SpecError(f"{spec.path}: {exc}") from None
+    w0 = -ex.G @ fc
+    if np.max(np.abs(w0)) > 1e-9 * max(1.0, float(np.max(np.abs(fc)))):
+        notes.append(f"the preload is not self-balanced: reference external wrench w0 = -G fc = {np.round(w0, 6).tolist()}")
+    infos = tuple(
+        ContactInfo(
+            index=i,
+            hand_body=scene.body_name(c.hand_body),
+            object_body=scene.body_name(c.object_body),
+            hand_geom=scene.geom_name(c.hand_geom),
+            object_geom=scene.geom_name(c.object_geom),
+            point=tuple(float(x) for x in c.point),
+            normal=tuple(float(x) for x in c.normal),
+            frame=tuple(tuple(float(x) for x in row) for row in frame.T),
+            model=name,
+            preload=tuple(float(x) for x in f),
+            distance=c.distance,
+        )
+        for i, (c, frame, name, f) in enumerate(zip(scene.contacts, frames, models, fc_blocks))
+    )
+    return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene)
+
+
+def _contact_models(spec: GraspSpec, scene: Scene) -> list[str]:
+    names = {}
+    for c in scene.contacts:
+        names.setdefault(scene.body_name(c.hand_body), None)
+        names.setdefault(scene.geom_name(c.hand_geom), None)
+    for key in spec.contacts.models:
+        if key not in names:
+            raise SpecError(
+                f"{spec.path}: contacts.models names {key!r}, which is not a hand body or geom in contact; "
+                f"valid names: {', '.join(names)}"
+            )
+    out = []
+    for c in scene.contacts:
+        geom, body = scene.geom_name(c.hand_geom), scene.body_name(c.hand_body)
+        out.append(spec.contacts.models.get(geom, spec.contacts.models.get(body, spec.contacts.model)))
+    return out
+
+
+def _preload(spec, scene, frames, material, notes) -> list[np.ndarray]:
+    sizes = [mc.size for mc in material]
+    source = spec.preload.source
+    if source == "zero":
+        return [np.zeros(s) for s in sizes]
+    if source == "given":
+        values = spec.preload.values
+        if len(values) != len(sizes):
+            raise SpecError(
+                f"{spec.path}: preload.values has {len(values)} entries; expected one per contact ({len(sizes)})"
+            )
+        out = []
+        for i, (v, s) in enumerate(zip(values, sizes)):
+            if len(v) != s:
+                raise SpecError(f"{spec.path}: preload.values[{i}] has {len(v)} components; contact {i} has c_i = {s}")
+            out.append(np.asarray(v, dtype=float))
+        return out
+    m, d = scene.source_model, scene.source_data
+    f6 = np.zeros(6)
+    out = []
+    for c, frame, mc in zip(scene.contacts, frames, material):
+        F, M = np.zeros(3), np.zeros(3)
+        for k, con in enumerate(d.contact[: d.ncon]):
+            if {int(con.geom1), int(con.geom2)} != {c.hand_geom, c.object_geom}:
+                continue
+            mujoco.mj_contactForce(m, d, k, f6)
+            axes = np.array(con.frame).reshape(3, 3)
+            sign = 1.0 if con.geom2 == c.object_geom else -1.0  # frame^T f acts on geom2
+            Fk = sign * axes.T @ f6[:3]
+            F += Fk
+            M += sign * axes.T @ f6[3:] + np.cross(np.array(con.pos) - c.point, Fk)
+        out.append(mc.B @ np.concatenate([frame.T @ F, frame.T @ M]))
+    notes.append("preload: measured with mj_contactForce at the reference")
+    return out
+
+
+def _kc(spec, scene, material, sources):
+    if spec.stiffness.kc is not None:
+        sources["Kc"] = "from the spec"
+        return spec.stiffness.kc
+    blocks = []
+    for i, (c, mc) in enumerate(zip(scene.contacts, material)):
+        if c.solref[0] >= 0:
+            raise SpecError(
+                f"{spec.path}: stiffness.kc is missing and contact {i} ({scene.body_name(c.hand_body)}) has solref "
+                f"({c.solref[0]:g}, {c.solref[1]:g}), which states no stiffness; give stiffness.kc, or solref with "
+                "negative values (-stiffness, -damping) in the MJCF"
+            )
+        k = -float(c.solref[0])
+        moments = [int(np.argmax(row)) >= 3 for row in mc.B]  # rows picking a moment component
+        if any(moments) and spec.stiffness.kc_torsion is None:
+            raise SpecError(
+                f"{spec.path}: contact {i} has moment components, and solref states only a force stiffness; "
+                "give stiffness.kc_torsion [N m/rad] (or stiffness.kc)"
+            )
+        blocks.append(np.diag([spec.stiffness.kc_torsion if is_m else k for is_m in moments]))
+    sources["Kc"] = "from the MJCF contact solref (negative stiffness)"
+    return blocks
+
+
+def _kq(spec, scene, sources):
+    if spec.stiffness.kq is not None:
+        sources["Kq"] = "from the spec"
+        return spec.stiffness.kq
+    m = scene.model
+    values, how, missing = [], set(), []
+    for j in scene.hand_joints:
+        kp = 0.0
+        for a in range(m.nu):
+            if (
+                m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+                and m.actuator_trnid[a, 0] == j
+                and m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
+                and m.actuator_gainprm[a, 0] > 0
+                and np.isclose(m.actuator_biasprm[a, 1], -m.actuator_gainprm[a, 0])
+            ):
+                kp += float(m.actuator_gainprm[a, 0] * m.actuator_gear[a, 0] ** 2)
+        if kp > 0:
+            values.append(kp)
+            how.add("position-actuator kp")
+        elif m.jnt_stiffness[j] > 0:
+            values.append(float(m.jnt_stiffness[j]))
+            how.add("joint stiffness")
+        else:
+            missing.append(scene.model.joint(j).name or f"joint{j}")
+    if missing:
+        raise SpecError(
+            f"{spec.path}: stiffness.kq is missing and joint(s) {', '.join(missing)} state no stiffness in the MJCF "
+            "(no joint stiffness, no position actuator kp); give stiffness.kq"
+        )
+    sources["Kq"] = "from the MJCF " + " and ".join(sorted(how))
+    return np.asarray(values)
+

@@ -1,0 +1,351 @@
+"""Grasp specs: a TOML file beside the MJCF that states the analysis problem.
+
+Read with :func:`load_spec`; every field is optional but ``mjcf`` and ``object``, and every
+field is validated with a message that names it and its valid values. The format::
+
+    mjcf = "hand.xml"            # path relative to the spec
+    object = "object"            # the grasped body
+    planar = false               # planar (XY) problem: u, w = (x, y, alpha)
+    hand_joints = ["j1", ...]    # default: every joint not on the object, in model order
+
+    [reference]                  # the reference configuration
+    source = "qpos0"             # "qpos0" | "keyframe" | "settle"
+    keyframe = "grasp"           # for "keyframe", or the start of "settle"
+    ctrl = { actuator = 0.5 }    # settle: actuator controls (default: the keyframe's ctrl)
+    duration = 5.0               # settle: longest simulated time [s]
+    velocity_tolerance = 1e-4    # settle: at rest when max |qvel| is below this
+
+    [contacts]
+    model = "hard_finger"        # default contact model (see graspkit.contacts)
+    models = { link = "soft_finger" }   # per hand body or hand geom
+    frames = "contact"           # "contact" (normal into the object) | "world"
+    margin = 1e-4                # detection margin [m]: touching geoms count
+    order = ["link_a", "link_b"] # fc order by hand body or geom (default: MuJoCo's order)
+
+    [preload]                    # fc at the reference, by the hand on the object
+    source = "measured"          # "measured" (mj_contactForce) | "given" | "zero"
+    values = [[1, 0, 0], ...]    # given: one list per contact, in fc order and frame
+
+    [stiffness]
+    kc = 1000.0                  # default: contact solref (negative = stiffness)
+    kc_torsion = 0.1             # moment components, when kc comes from solref
+    kq = 10.0                    # default: position-actuator kp, else joint stiffness
+    ks = 10.0                    # synergy stiffness K_sigma (required)
+
+    [synergy]
+    S = [[...], ...]             # (#q, #sigma), rows in hand_joints order; default identity
+
+    [inputs]
+    wrench = "w"                 # "w" | "u" (footnote 5)
+    actuation = "sigma_r"        # "sigma_r" | "eta"
+    dw = [0, 0, 0]               # input values for the response (optional)
+    dsigma_r = [1.0]
+
+    [conventions]
+    jacobian = "material"        # "material" | "coincident" (SoftGrasp)
+    wrench = "world"             # "world" (U_g follows) | "object" (U_g = 0; SoftGrasp)
+
+    [extraction]
+    step = 1e-3                  # central-difference step [rad], x model extent [m] for slides
+                                 # (default 1e-3 with error_estimate, 1e-5 without)
+    error_estimate = true        # repeat at step/2: Richardson-extrapolate, report the error
+
+Stiffness values take every form :func:`graspkit.stiffness.as_stiffness` accepts.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .contacts import CONTACT_MODELS, FRAMES, PLANAR_MODELS
+from .errors import SpecError
+
+__all__ = [
+    "GraspSpec",
+    "ReferenceSpec",
+    "ContactSpec",
+    "PreloadSpec",
+    "StiffnessSpec",
+    "InputSpec",
+    "ConventionSpec",
+    "ExtractionSpec",
+    "load_spec",
+    "parse_spec",
+]
+
+REFERENCE_SOURCES = ("qpos0", "keyframe", "settle")
+PRELOAD_SOURCES = ("measured", "given", "zero")
+JACOBIAN_POINTS = ("material", "coincident")
+WRENCH_FRAMES = ("world", "object")
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    source: str = "qpos0"
+    keyframe: str | None = None
+    ctrl: dict = field(default_factory=dict)
+    duration: float = 5.0
+    velocity_tolerance: float = 1e-4
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    model: str = "hard_finger"
+    models: dict = field(default_factory=dict)
+    frames: str = "contact"
+    margin: float = 1e-4
+    order: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class PreloadSpec:
+    source: str = "measured"
+    values: tuple | None = None
+
+
+@dataclass(frozen=True)
+class StiffnessSpec:
+    kc: object = None
+    kc_torsion: float | None = None
+    kq: object = None
+    ks: object = None
+
+
+@dataclass(frozen=True)
+class InputSpec:
+    wrench: str = "w"
+    actuation: str = "sigma_r"
+    values: dict = field(default_factory=dict)
+
+    @property
+    def inputs(self) -> tuple[str, str]:
+        return self.wrench, self.actuation
+
+
+@dataclass(frozen=True)
+class ConventionSpec:
+    jacobian: str = "material"
+    wrench: str = "world"
+
+
+@dataclass(frozen=True)
+class ExtractionSpec:
+    step: float | None = None  # default: 1e-3 with error_estimate (Richardson), else 1e-5
+    error_estimate: bool = True
+
+
+@dataclass(frozen=True)
+class GraspSpec:
+    """A validated grasp spec; ``path`` is the spec file, ``mjcf`` resolved against it."""
+
+    path: Path
+    mjcf: Path
+    object: str
+    planar: bool = False
+    hand_joints: tuple[str, ...] | None = None
+    reference: ReferenceSpec = ReferenceSpec()
+    contacts: ContactSpec = ContactSpec()
+    preload: PreloadSpec = PreloadSpec()
+    stiffness: StiffnessSpec = StiffnessSpec()
+    S: np.ndarray | None = None
+    inputs: InputSpec = InputSpec()
+    conventions: ConventionSpec = ConventionSpec()
+    extraction: ExtractionSpec = ExtractionSpec()
+
+
+class _Table:
+    """Reads one TOML table, naming ``[section] key`` in every error, refusing unknown keys."""
+
+    def __init__(self, path: Path, section: str, table, known: tuple[str, ...]):
+        self.path, self.section = path, section
+        where = f"[{section}]" if section else "the top level"
+        if not isinstance(table, dict):
+            raise SpecError(f"{path}: {where} must be a table, got {type(table).__name__}")
+        unknown = sorted(set(table) - set(known))
+        if unknown:
+            raise SpecError(f"{path}: unknown key(s) {', '.join(unknown)} in {where}; valid keys: {', '.join(known)}")
+        self.table = table
+
+    def name(self, key: str) -> str:
+        return f"{self.path}: {self.section + '.' if self.section else ''}{key}"
+
+    def get(self, key, default=None):
+        return self.table.get(key, default)
+
+    def choice(self, key, default, choices):
+        value = self.table.get(key, default)
+        if value not in choices:
+            raise SpecError(f"{self.name(key)} is {value!r}; expected one of {', '.join(map(repr, choices))}")
+        return value
+
+    def number(self, key, default, *, positive=True):
+        value = self.table.get(key, default)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise SpecError(f"{self.name(key)} is {value!r}; expected a finite number")
+        if positive and value <= 0:
+            raise SpecError(f"{self.name(key)} is {value!r}; expected a positive number")
+        return float(value)
+
+    def boolean(self, key, default):
+        value = self.table.get(key, default)
+        if not isinstance(value, bool):
+            raise SpecError(f"{self.name(key)} is {value!r}; expected true or false")
+        return value
+
+    def string(self, key, default=None, *, required=False):
+        value = self.table.get(key, default)
+        if value is None and not required:
+            return None
+        if not isinstance(value, str) or not value:
+            raise SpecError(f"{self.name(key)} is {'missing' if value is None else repr(value)}; expected a name (a string)")
+        return value
+
+    def strings(self, key):
+        value = self.table.get(key)
+        if value is None:
+            return None
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value) or not value:
+            raise SpecError(f"{self.name(key)} must be a non-empty list of names (strings), got {value!r}")
+        return tuple(value)
+
+    def array(self, key, *, ndim=None):
+        value = self.table.get(key)
+        if value is None:
+            return None
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise SpecError(f"{self.name(key)} must be numbers (a number, a list or a list of lists), got {value!r}") from None
+        if ndim is not None and array.ndim != ndim:
+            raise SpecError(f"{self.name(key)} must have {ndim} dimension(s), got shape {array.shape}")
+        if not np.all(np.isfinite(array)):
+            raise SpecError(f"{self.name(key)} has non-finite entries")
+        return value if isinstance(value, (int, float)) else array
+
+
+def load_spec(path: str | Path) -> GraspSpec:
+    """Read and validate a grasp spec TOML file."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"{path}: no such spec file")
+    try:
+        doc = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise SpecError(f"{path}: not a text file (TOML expected)") from None
+    return parse_spec(doc, path=path)
+
+
+def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
+    path = Path(path)
+    sections = ("reference", "contacts", "preload", "stiffness", "synergy", "inputs", "conventions", "extraction")
+    top = _Table(path, "", doc, ("mjcf", "object", "planar", "hand_joints", *sections))
+    mjcf = Path(top.string("mjcf", required=True))
+    mjcf = mjcf if mjcf.is_absolute() else (path.parent / mjcf)
+    planar = top.boolean("planar", False)
+
+    t = _Table(path, "reference", doc.get("reference", {}), ("source", "keyframe", "ctrl", "duration", "velocity_tolerance"))
+    source = t.choice("source", "keyframe" if "keyframe" in t.table else "qpos0", REFERENCE_SOURCES)
+    ctrl = t.get("ctrl", {})
+    if not isinstance(ctrl, dict) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in ctrl.values()):
+        raise SpecError(f"{t.name('ctrl')} must be a table of actuator name = number, got {ctrl!r}")
+    reference = ReferenceSpec(
+        source=source,
+        keyframe=t.string("keyframe"),
+        ctrl={k: float(v) for k, v in ctrl.items()},
+        duration=t.number("duration", 5.0),
+        velocity_tolerance=t.number("velocity_tolerance", 1e-4),
+    )
+    if source == "keyframe" and reference.keyframe is None:
+        raise SpecError(f"{t.name('keyframe')} is missing; reference.source = 'keyframe' needs a keyframe name")
+
+    t = _Table(path, "contacts", doc.get("contacts", {}), ("model", "models", "frames", "margin", "order"))
+    valid_models = PLANAR_MODELS if planar else tuple(m for m in CONTACT_MODELS if m not in PLANAR_MODELS)
+    kind = "planar" if planar else "spatial (planar = false)"
+    if t.get("model", valid_models[0]) not in valid_models:
+        raise SpecError(
+            f"{t.name('model')} is {t.get('model')!r}; a {kind} problem takes {', '.join(map(repr, valid_models))}"
+        )
+    default_model = t.get("model", valid_models[0])
+    models = t.get("models", {})
+    if not isinstance(models, dict):
+        raise SpecError(f"{t.name('models')} must be a table of hand body or geom = model, got {models!r}")
+    for key, value in models.items():
+        if value not in valid_models:
+            raise SpecError(
+                f"{t.name('models')}.{key} is {value!r}; a {kind} problem takes {', '.join(map(repr, valid_models))}"
+            )
+    contacts = ContactSpec(
+        model=default_model,
+        models=dict(models),
+        frames=t.choice("frames", "contact", FRAMES),
+        margin=t.number("margin", 1e-4),
+        order=t.strings("order"),
+    )
+
+    t = _Table(path, "preload", doc.get("preload", {}), ("source", "values"))
+    psource = t.choice("source", "given" if "values" in t.table else "measured", PRELOAD_SOURCES)
+    values = t.get("values")
+    if psource == "given":
+        if not isinstance(values, list) or not values or not all(
+            isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v) for v in values
+        ):
+            raise SpecError(f"{t.name('values')} must be a list with one list of numbers per contact, got {values!r}")
+        values = tuple(tuple(float(x) for x in v) for v in values)
+    elif values is not None:
+        raise SpecError(f"{t.name('values')} is given but preload.source is {psource!r}; use source = 'given'")
+    preload = PreloadSpec(psource, values)
+
+    t = _Table(path, "stiffness", doc.get("stiffness", {}), ("kc", "kc_torsion", "kq", "ks"))
+    stiffness = StiffnessSpec(
+        kc=t.array("kc"), kc_torsion=t.number("kc_torsion", None), kq=t.array("kq"), ks=t.array("ks")
+    )
+
+    t = _Table(path, "synergy", doc.get("synergy", {}), ("S",))
+    S = t.array("S")
+    if S is not None:
+        S = np.asarray(S, dtype=float)
+        if S.ndim == 1:
+            S = S.reshape(-1, 1)
+        if S.ndim != 2:
+            raise SpecError(f"{t.name('S')} must be a matrix (#q rows, #sigma columns), got shape {S.shape}")
+
+    t = _Table(path, "inputs", doc.get("inputs", {}), ("wrench", "actuation", "dw", "du", "dsigma_r", "deta"))
+    wrench = t.choice("wrench", "u" if "du" in t.table else "w", ("w", "u"))
+    actuation = t.choice("actuation", "eta" if "deta" in t.table else "sigma_r", ("sigma_r", "eta"))
+    ivalues = {}
+    for key in ("dw", "du", "dsigma_r", "deta"):
+        if key in t.table:
+            if key[1:] not in (wrench, actuation):
+                raise SpecError(f"{t.name(key)} is given but the inputs are d{wrench} and d{actuation}")
+            ivalues[key] = np.atleast_1d(np.asarray(t.array(key), dtype=float)).ravel()
+    inputs = InputSpec(wrench, actuation, ivalues)
+
+    t = _Table(path, "conventions", doc.get("conventions", {}), ("jacobian", "wrench"))
+    conventions = ConventionSpec(t.choice("jacobian", "material", JACOBIAN_POINTS), t.choice("wrench", "world", WRENCH_FRAMES))
+
+    t = _Table(path, "extraction", doc.get("extraction", {}), ("step", "error_estimate"))
+    extraction = ExtractionSpec(t.number("step", None), t.boolean("error_estimate", True))
+
+    return GraspSpec(
+        path=path,
+        mjcf=mjcf,
+        object=top.string("object", required=True),
+        planar=planar,
+        hand_joints=top.strings("hand_joints"),
+        reference=reference,
+        contacts=contacts,
+        preload=preload,
+        stiffness=stiffness,
+        S=S,
+        inputs=inputs,
+        conventions=conventions,
+        extraction=extraction,
+    )
