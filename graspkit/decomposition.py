@@ -230,7 +230,9 @@ def solution_space(
     """The solution space of ``fgm`` (Sec. 4): float with relative tolerance ``rtol``, or exact.
 
     ``exact=True`` rounds each FGM entry to the closest rational with denominator at most
-    ``max_denominator`` and computes nullspace and RREFs exactly (small problems only).
+    ``max_denominator`` and computes nullspace and RREFs exactly (small problems only). It is
+    meant for exactly rational data (like the paper's example): rounding entries one by one
+    breaks the exact dependencies between them that floating-point data carry.
     """
     if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
         raise InputError(f"rtol must be a number in (0, 1); got {rtol!r}")

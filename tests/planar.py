@@ -23,8 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-REFERENCE = SHARED / "reference" / "seed_power_grasp.json"
+# the team's shared reference beside the repository, else the copy shipped with the tests
+_SHARED = Path(__file__).resolve().parents[2] / "shared" / "reference" / "seed_power_grasp.json"
+REFERENCE = _SHARED if _SHARED.is_file() else Path(__file__).resolve().parent / "data" / "seed_power_grasp.json"
 
 
 @dataclass
@@ -99,15 +100,19 @@ def seed_power_grasp_terms(ref: dict | None = None) -> dict:
     return planar_terms(fingers, contacts, tuple(ref["object"]["center"]))
 
 
-def random_planar_hand(rng, *, fingers=2, joints=3, soft=False):
-    """A random planar hand: fingers of revolute-z joints, one or two contacts per finger."""
+def random_planar_hand(rng, *, fingers=2, joints=3, soft=False, grid=None):
+    """A random planar hand: fingers of revolute-z joints, one or two contacts per finger.
+
+    With ``grid``, every position and preload is a multiple of it, so that every term is an
+    exact binary fraction (exact rational arithmetic then sees the true dependencies)."""
+    snap = (lambda x: np.round(np.asarray(x) / grid) * grid) if grid else (lambda x: np.asarray(x))
     chains, contacts = [], []
     for f in range(fingers):
         base = np.array([np.cos(2 * np.pi * f / fingers), np.sin(2 * np.pi * f / fingers)]) * 2.0
-        chain = [tuple(base + rng.normal(scale=0.8, size=2)) for _ in range(joints)]
+        chain = [tuple(snap(base + rng.normal(scale=0.8, size=2))) for _ in range(joints)]
         chains.append(chain)
         for link in sorted({joints - 1, int(rng.integers(0, joints))}):
-            point = np.asarray(chain[link]) + rng.normal(scale=0.5, size=2)
+            point = snap(np.asarray(chain[link]) + rng.normal(scale=0.5, size=2))
             size = 3 if soft and rng.random() < 0.5 else 2
-            contacts.append(PlanarContact(f, link, tuple(point), tuple(rng.normal(size=size))))
-    return planar_terms(chains, contacts, tuple(rng.normal(scale=0.3, size=2)))
+            contacts.append(PlanarContact(f, link, tuple(point), tuple(snap(rng.normal(size=size)))))
+    return planar_terms(chains, contacts, tuple(snap(rng.normal(scale=0.3, size=2))))

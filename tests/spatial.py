@@ -73,14 +73,16 @@ class SpatialHand:
             rows.append(Rc.T @ dw)
         return np.vstack(rows)
 
-    def J(self, q, u):
+    def J(self, q, u, point="material"):
+        """Hand Jacobian at the hand's material point, or (``"coincident"``) at the hand point
+        that coincides with the object's material point."""
         links = self._links(q)
-        _, R, _ = self._object(u)
+        o, R, _ = self._object(u)
         offsets = np.cumsum([0] + [len(a) for a in self.axes])
         blocks = []
         for c in self.contacts:
             Rl, pl, _, _ = links[c.finger][c.link]
-            p = pl + Rl @ c.local
+            p = pl + Rl @ c.local if point == "material" else o + R @ (self._reference_point(c) - self.origin)
             dp = np.zeros((3, self.nq), dtype=complex)
             dw = np.zeros((3, self.nq), dtype=complex)
             for j in range(c.link + 1):
@@ -105,12 +107,12 @@ class SpatialHand:
         Rl, pl, _, _ = self._links(np.zeros(self.nq))[c.finger][c.link]
         return np.real(pl + Rl @ c.local)
 
-    def terms(self):
+    def terms(self, point="material"):
         nq, f = self.nq, np.concatenate([c.preload for c in self.contacts])
         q0, u0 = np.zeros(nq), np.zeros(6)
-        J, G = np.real(self.J(q0, u0)), np.real(self.G(u0))
-        Qj = np.column_stack([np.imag(self.J(q0 + 1j * H * e, u0).T @ f) / H for e in np.eye(nq)])
-        Uj = np.column_stack([np.imag(self.J(q0, u0 + 1j * H * e).T @ f) / H for e in np.eye(6)])
+        J, G = np.real(self.J(q0, u0, point)), np.real(self.G(u0))
+        Qj = np.column_stack([np.imag(self.J(q0 + 1j * H * e, u0, point).T @ f) / H for e in np.eye(nq)])
+        Uj = np.column_stack([np.imag(self.J(q0, u0 + 1j * H * e, point).T @ f) / H for e in np.eye(6)])
         Ug = np.column_stack([np.imag(self.G(u0 + 1j * H * e) @ f) / H for e in np.eye(6)])
         return {"G": G, "J": J, "Qj": Qj, "Uj": Uj, "Ug": Ug, "contact_sizes": [c.size for c in self.contacts]}
 
@@ -133,3 +135,35 @@ def random_spatial_hand(rng, *, fingers=3, joints=3, sizes=(3, 4, 6)):
             contacts.append(Contact(f, link, rng.normal(scale=0.02, size=3), random_rotation(rng), size,
                                     rng.normal(scale=1.0, size=size)))
     return SpatialHand(bases, offsets, axes, contacts, rng.normal(scale=0.02, size=3))
+
+
+def _v(x):
+    return " ".join(f"{float(v):.17g}" for v in np.real(x))
+
+
+def _quat(R):
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(np.real(R)).ravel())
+    return q
+
+
+def hand_mjcf(hand: SpatialHand) -> str:
+    """The hand as MJCF: same kinematics, small spheres for mass, the object on its literal
+    6-DoF chain (slides x, y, z, hinges x, y, z at its origin)."""
+    parts = ['<mujoco model="random_hand"><option gravity="0 0 0"/><worldbody>']
+    parts.append(f'<body name="object" pos="{_v(hand.origin)}">')
+    for name, kind, axis in (("ux", "slide", "1 0 0"), ("uy", "slide", "0 1 0"), ("uz", "slide", "0 0 1"),
+                             ("urx", "hinge", "1 0 0"), ("ury", "hinge", "0 1 0"), ("urz", "hinge", "0 0 1")):
+        parts.append(f'<joint name="{name}" type="{kind}" axis="{axis}"/>')
+    parts.append('<geom type="sphere" size="0.01" mass="1" contype="0" conaffinity="0"/></body>')
+    for f, ((R0, p0), offs, axes) in enumerate(zip(hand.bases, hand.offsets, hand.axes)):
+        for j, (off, ax) in enumerate(zip(offs, axes)):
+            pos = p0 + R0 @ off if j == 0 else off
+            quat = f' quat="{_v(_quat(R0))}"' if j == 0 else ""
+            parts.append(f'<body name="f{f}l{j}" pos="{_v(pos)}"{quat}><joint name="f{f}j{j}" axis="{_v(ax)}"/>')
+            parts.append('<geom type="sphere" size="0.005" mass="0.01" contype="0" conaffinity="0"/>')
+        parts.append("</body>" * len(offs))
+    parts.append("</worldbody></mujoco>")
+    return "".join(parts)

@@ -130,10 +130,21 @@ def test_grasp_stiffness_inverts_grasp_compliance(params):
     )
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.one_of(st.none(), st.integers(1, 3)))
 def test_exact_and_float_decompositions_agree(seed, synergies):
-    model = random_model(seed, spatial=False, fingers=2, joints=3, synergies=synergies)
+    """On exactly rational hands (positions and preload on a 1/8 grid, integer stiffness and
+    synergies) exact rational RREF and the float method with its tolerance agree."""
+    from graspkit import GraspModel
+    from planar import random_planar_hand
+
+    rng = np.random.default_rng(seed)
+    terms = random_planar_hand(rng, fingers=2, joints=3, soft=True, grid=0.125)
+    nq = terms["J"].shape[1]
+    S = None if synergies is None else rng.integers(-2, 3, size=(nq, synergies)).astype(float)
+    ns = nq if S is None else synergies
+    model = GraspModel(**terms, Kc=[float(rng.integers(5, 20)) for _ in terms["contact_sizes"]],
+                       Kq=rng.integers(1, 10, size=nq).astype(float), Ks=rng.integers(1, 10, size=ns).astype(float), S=S)
     fgm = assemble_fgm(model)
     a, b = decompose(fgm), decompose(fgm, exact=True)
     assert {k: s.dim for k, s in a.subspaces.items()} == {k: s.dim for k, s in b.subspaces.items()}

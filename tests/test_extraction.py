@@ -1,0 +1,113 @@
+"""Extraction through MuJoCo against closed forms and complex-step derivatives.
+
+- The paper's power grasp (models/seed_power_grasp.xml): G, J, Q_j, U_j, U_g equal the planar
+  closed forms of tests/planar.py.
+- Random spatial chains (tests/spatial.py, written to MJCF): every term equals the complex-step
+  derivative of the same kinematics, for hard, soft-finger and complete contacts, for both hand
+  Jacobian points, and U_g = 0 in the object-frame wrench convention.
+"""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from graspkit.contacts import selection
+from graspkit.extraction import Kinematics, MaterialContact, extract
+from graspkit.grasp import load_grasp
+from planar import load_reference, seed_power_grasp_terms
+from spatial import hand_mjcf, random_spatial_hand
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+MODEL_OF_SIZE = {3: "hard_finger", 4: "soft_finger", 6: "complete"}
+
+
+@pytest.fixture(scope="module")
+def seed_grasp():
+    return load_grasp(MODELS / "seed_power_grasp.toml")
+
+
+def test_seed_terms_equal_the_closed_form(seed_grasp):
+    closed = seed_power_grasp_terms()
+    for name in ("G", "J"):
+        np.testing.assert_allclose(getattr(seed_grasp.model, name), closed[name], atol=1e-12, err_msg=name)
+    for name in ("Qj", "Uj", "Ug"):
+        np.testing.assert_allclose(getattr(seed_grasp.model, name), closed[name], atol=1e-9, err_msg=name)
+    assert seed_grasp.extraction.error["Qj"] < 1e-6
+
+
+def test_seed_contacts_joints_and_sources(seed_grasp):
+    ref = load_reference()
+    assert list(seed_grasp.joints) == ref["hand"]["joint_order"]
+    for c, expected in zip(seed_grasp.contacts, ref["contacts"]["order"]):
+        np.testing.assert_allclose(c.point[:2], expected["point"], atol=1e-9)
+        assert c.hand_body == "f" + expected["hand_link"][-3] + "l" + expected["hand_link"][-1]
+        assert c.model == "planar_hard_finger" and list(c.preload) == expected["preload"]
+        # the normal points into the object: from the corner towards the centre
+        assert np.dot(c.normal[:2], expected["point"]) < 0
+    assert "joint stiffness" in seed_grasp.sources["Kq"]
+    np.testing.assert_allclose(seed_grasp.model.Kq, 10 * np.eye(8))
+    np.testing.assert_allclose(seed_grasp.w0, 0, atol=1e-12)  # self-balanced preload
+
+
+def spatial_case(seed, point="material", wrench="world", zero_preload=False):
+    rng = np.random.default_rng(seed)
+    hand = random_spatial_hand(rng, fingers=3, joints=3)
+    if zero_preload:
+        for c in hand.contacts:
+            c.preload = np.zeros(c.size)
+    m = mujoco.MjModel.from_xml_string(hand_mjcf(hand))
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
+    contacts = []
+    for c in hand.contacts:
+        body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"f{c.finger}l{c.link}")
+        p = hand._reference_point(c)
+        contacts.append(MaterialContact(body, obj, np.asarray(c.local, float), p - hand.origin, c.frame,
+                                        selection(MODEL_OF_SIZE[c.size])))
+    hand_dofs = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"f{f}j{j}")]
+                 for f in range(3) for j in range(3)]
+    object_dofs = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+                   for n in ("ux", "uy", "uz", "urx", "ury", "urz")]
+    kin = Kinematics(m, m.qpos0, hand_dofs, object_dofs)
+    fc = np.concatenate([c.preload for c in hand.contacts])
+    return hand, extract(kin, contacts, fc, point=point, wrench=wrench)
+
+
+@pytest.mark.parametrize("point", ["material", "coincident"])
+@pytest.mark.parametrize("seed", range(6))
+def test_spatial_terms_equal_complex_step(seed, point):
+    hand, ex = spatial_case(seed, point=point)
+    expected = hand.terms(point=point)
+    np.testing.assert_allclose(ex.G, expected["G"], atol=1e-12)
+    np.testing.assert_allclose(ex.J, expected["J"], atol=1e-12)
+    for name in ("Qj", "Uj", "Ug"):
+        scale = max(1.0, np.max(np.abs(expected[name])))
+        np.testing.assert_allclose(getattr(ex, name), expected[name], atol=1e-9 * scale, err_msg=name)
+        assert ex.error[name] < 1e-6 * scale
+
+
+def test_material_and_coincident_points_differ_with_preload():
+    _, a = spatial_case(0, point="material")
+    _, b = spatial_case(0, point="coincident")
+    assert np.max(np.abs(a.Qj - b.Qj)) > 1e-3
+
+
+def test_object_frame_wrench_has_no_ug():
+    _, world = spatial_case(1)
+    _, obj = spatial_case(1, wrench="object")
+    assert np.max(np.abs(world.Ug)) > 1e-3
+    assert np.all(obj.Ug == 0)
+    np.testing.assert_array_equal(obj.G, world.G)
+    np.testing.assert_array_equal(obj.Qj, world.Qj)
+
+
+def test_all_four_conventions_agree_without_preload():
+    results = [spatial_case(2, point=p, wrench=w, zero_preload=True)[1]
+               for p in ("material", "coincident") for w in ("world", "object")]
+    for r in results[1:]:
+        for name in ("G", "J", "Qj", "Uj", "Ug"):
+            np.testing.assert_allclose(getattr(r, name), getattr(results[0], name), atol=1e-12)
+    assert np.all(results[0].Qj == 0)
