@@ -1,0 +1,40 @@
+"""Every bundled scene compiles and steps without a MuJoCo warning, and every spec analyzes
+with a full-row-rank FGM and an invertible Phi_d (the way Menagerie steps every scene)."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from graspkit import analysis
+from graspkit.grasp import load_grasp
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+SCENES = sorted(MODELS.glob("*.xml"))
+SPECS = sorted(MODELS.glob("*.toml"))
+
+
+def test_there_are_models():
+    assert SCENES and SPECS
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.name for p in SCENES])
+def test_scene_compiles_and_steps_without_warnings(path):
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    for k in range(m.nkey):
+        mujoco.mj_resetDataKeyframe(m, d, k)
+        for _ in range(200):
+            mujoco.mj_step(m, d)
+        assert np.all(np.isfinite(d.qpos))
+    assert all(w.number == 0 for w in d.warning), [mujoco.mjtWarning(i).name for i, w in enumerate(d.warning) if w.number]
+
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+def test_spec_analyzes_with_full_row_rank(path):
+    grasp = load_grasp(path)
+    result = analysis.analyze(grasp.model, inputs=grasp.spec.inputs.inputs)
+    assert result.decomposition.rank == result.fgm.shape[0]
+    assert result.canonical.residual < 1e-10
+    assert result.decomposition.solution_space_dim == grasp.model.sizes["w"] + grasp.model.sizes["sigma"]
