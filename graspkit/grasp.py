@@ -18,7 +18,7 @@ import numpy as np
 
 from .contacts import ContactInfo, contact_frame
 from .errors import InputError, SpecError
-from .extraction import Extraction, Kinematics, extract, material_contacts
+from .extraction import Extraction, Kinematics, MaterialContact, extract, material_contacts
 from .model import GraspModel
 from .scene import Scene, load_scene
 from .spec import GraspSpec, load_spec
@@ -40,6 +40,7 @@ class Grasp:
     sources: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     scene: Scene | None = field(default=None, repr=False, compare=False)
+    material: tuple[MaterialContact, ...] = field(default=(), repr=False, compare=False)
 
     def matrices(self) -> dict[str, np.ndarray]:
         m = self.model
@@ -141,7 +142,7 @@ def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] 
         )
         for i, (c, frame, name, f) in enumerate(zip(scene.contacts, frames, models, fc_blocks))
     )
-    return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene)
+    return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene, tuple(material))
 
 
 def _contact_models(spec: GraspSpec, scene: Scene) -> list[str]:

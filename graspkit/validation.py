@@ -1,0 +1,192 @@
+"""Validation of quasi-static predictions by simulation (eq. 18 against MuJoCo).
+
+For each input direction (by default every unit direction of dsigma_r and of dw) and each
+amplitude a, the replay settles to (dq, du, dfc, dtau, dsigma) and the prediction is
+``a * response(direction)``. Per variable the *relative error* is ||sim - pred|| / ||pred||
+(None where the prediction is negligible), and the *order* is the slope of log ||sim - pred||
+against log a: 2 for a correct linearization, 1 when a derivative term is wrong.
+
+A prediction is negligible when it is below 1e-6 of what that variable reaches for the case's
+unit input at that amplitude's scale (the norm of its rows of the canonical form); errors
+below ``precision`` (relative) are the replay's resolution and stay out of the order fit, and
+a variable whose errors are all below it gets order None ("linear to the replay's precision").
+
+Amplitude units: dsigma_r in the synergy's own units [rad]; dw in units of the grasp's force
+scale (the largest preload component, 1 N without preload) for forces, times the model extent
+for moments.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .canonical import canonical_form
+from .errors import InputError
+from .fgm import assemble_fgm
+from .grasp import Grasp
+
+__all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "validate"]
+
+VARIABLES = ("fc", "u", "q", "tau", "sigma")
+DEFAULT_AMPLITUDES = (1e-2, 3e-3, 1e-3)
+#: a prediction below this fraction of the variable's reach (see the module doc) is negligible
+NEGLIGIBLE = 1e-6
+#: relative errors below this are the replay's resolution (see the module doc)
+PRECISION = 1e-6
+
+
+@dataclass(frozen=True)
+class Case:
+    """One validated input direction at several amplitudes."""
+
+    dw: np.ndarray
+    dsigma_r: np.ndarray
+    amplitudes: tuple[float, ...]
+    relative_error: dict  # variable -> [per amplitude] or None
+    order: dict  # variable -> float or None
+    settled: tuple[bool, ...]
+    residual: tuple[float, ...]
+    sim: tuple[dict, ...] = field(repr=False, default=())
+    pred: tuple[dict, ...] = field(repr=False, default=())
+    label: str = ""
+
+    def to_dict(self) -> dict:
+        return {
+            "label": self.label,
+            "input": {"dw": self.dw.tolist(), "dsigma_r": self.dsigma_r.tolist()},
+            "amplitudes": list(self.amplitudes),
+            "relative_error": self.relative_error,
+            "order": self.order,
+            "settled": list(self.settled),
+            "residual": list(self.residual),
+        }
+
+
+@dataclass(frozen=True)
+class Validation:
+    mode: str
+    cases: tuple[Case, ...]
+    reference_residual: float
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        return {
+            "mode": self.mode,
+            "reference_residual": self.reference_residual,
+            "notes": list(self.notes),
+            "cases": [c.to_dict() for c in self.cases],
+        }
+
+    @property
+    def all_settled(self) -> bool:
+        return all(all(c.settled) for c in self.cases)
+
+    def worst_order(self) -> float | None:
+        orders = [o for c in self.cases for o in c.order.values() if o is not None]
+        return min(orders) if orders else None
+
+    def report(self) -> str:
+        lines = [f"validation by simulation ({self.mode} mode), reference residual {self.reference_residual:.1e}"]
+        lines += [f"note: {n}" for n in self.notes]
+        for c in self.cases:
+            lines.append(f"{c.label}: amplitudes {', '.join(f'{a:g}' for a in c.amplitudes)}"
+                         + ("" if all(c.settled) else "  NOT SETTLED"))
+            for v in VARIABLES:
+                err, order = c.relative_error[v], c.order[v]
+                if err is None:
+                    lines.append(f"  d{v:6s} prediction negligible")
+                else:
+                    errs = ", ".join(f"{e:.2e}" for e in err)
+                    lines.append(f"  d{v:6s} relative error {errs}   order {order:.2f}" if order is not None
+                                 else f"  d{v:6s} relative error {errs}   (linear to the replay's precision)")
+        return "\n".join(lines)
+
+
+def input_scales(grasp: Grasp) -> np.ndarray:
+    """Per wrench component, the unit of a dw amplitude (see the module doc)."""
+    force = float(np.max(np.abs(grasp.fc))) if grasp.fc.size and np.any(grasp.fc) else 1.0
+    extent = float(grasp.scene.model.stat.extent) if grasp.scene is not None else 1.0
+    nw = grasp.model.sizes["w"]
+    moment = np.arange(nw) >= (2 if nw == 3 else 3)
+    return np.where(moment, force * extent, force)
+
+
+def unit_cases(grasp: Grasp) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(label, dw, dsigma_r) for every unit direction of dsigma_r and of dw."""
+    nw, ns = grasp.model.sizes["w"], grasp.model.sizes["sigma"]
+    scales = input_scales(grasp)
+    out = [(f"dsigma_r[{i}]", np.zeros(nw), np.eye(ns)[i]) for i in range(ns)]
+    out += [(f"dw[{i}]", np.eye(nw)[i] * scales[i], np.zeros(ns)) for i in range(nw)]
+    return out
+
+
+def fit_order(amplitudes: Sequence[float], errors: Sequence[float]) -> float | None:
+    a, e = np.asarray(amplitudes, float), np.asarray(errors, float)
+    if a.size < 2 or np.any(e <= 0) or np.ptp(np.log(a)) == 0:
+        return None
+    return float(np.polyfit(np.log(a), np.log(e), 1)[0])
+
+
+def validate(
+    grasp: Grasp,
+    *,
+    mode: str = "springs",
+    cases: Sequence[tuple[str, np.ndarray, np.ndarray]] | None = None,
+    amplitudes: Sequence[float] = DEFAULT_AMPLITUDES,
+    progress: Callable[[str], None] | None = None,
+    on_frame=None,
+    frame_every: float | None = None,
+    replay=None,
+    precision: float = PRECISION,
+) -> Validation:
+    """Replay ``cases`` (default :func:`unit_cases`) at ``amplitudes`` and compare with eq. (18)."""
+    if mode not in ("springs", "contacts"):
+        raise InputError(f"mode {mode!r} is unknown; expected 'springs' or 'contacts'")
+    amplitudes = tuple(float(a) for a in amplitudes)
+    if not amplitudes or any(not np.isfinite(a) or a <= 0 for a in amplitudes):
+        raise InputError(f"amplitudes must be positive numbers, got {list(amplitudes)}")
+    cf = canonical_form(assemble_fgm(grasp.model))
+    if replay is None:
+        if mode == "springs":
+            from .simulation import SpringReplay
+
+            replay = SpringReplay(grasp)
+        else:
+            from .contactsim import ContactReplay
+
+            replay = ContactReplay(grasp)
+    cases = list(unit_cases(grasp) if cases is None else cases)
+    results = []
+    total = len(cases) * len(amplitudes)
+    done = 0
+    for label, dw, dsr in cases:
+        dw, dsr = np.asarray(dw, float), np.asarray(dsr, float)
+        sims, preds, settled, residual = [], [], [], []
+        for a in amplitudes:
+            if progress is not None:
+                progress(f"[{done + 1}/{total}] {label} at amplitude {a:g}")
+            out = replay.run(dw=a * dw, dsigma_r=a * dsr, progress=progress, on_frame=on_frame, frame_every=frame_every)
+            sims.append(out.outputs)
+            preds.append(cf.response(dw=a * dw, dsigma_r=a * dsr))
+            settled.append(out.settle.settled)
+            residual.append(out.settle.residual)
+            done += 1
+        rel, order = {}, {}
+        unit = np.concatenate([dw, dsr])
+        for v in VARIABLES:
+            reach = np.linalg.norm(cf.phi_i[cf.dependent.slice(v)], 2) * np.linalg.norm(unit)
+            norms = [float(np.linalg.norm(p[v])) for p in preds]
+            if min(n / a for n, a in zip(norms, amplitudes)) <= NEGLIGIBLE * reach:
+                rel[v], order[v] = None, None
+                continue
+            errs = [float(np.linalg.norm(s[v] - p[v])) for s, p in zip(sims, preds)]
+            rel[v] = [e / n for e, n in zip(errs, norms)]
+            resolved = [(a, e) for a, e, r in zip(amplitudes, errs, rel[v]) if r > precision]
+            order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
+        results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual),
+                            tuple(sims), tuple(preds), label))
+    notes = tuple(getattr(replay, "notes", ()))
+    return Validation(mode, tuple(results), replay.reference_residual(), notes)
