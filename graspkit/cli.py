@@ -3,6 +3,11 @@
     graspkit analyze FILE [--json] [--dw a,b,..] [--dsigma-r a,b,..] [--du ..] [--deta ..]
                           [--rtol R] [--exact] [--method lu|gerome-b] [--matrices]
     graspkit extract SPEC.toml -o FILE.npz [--force]
+    graspkit validate SPEC.toml [--dsigma-r ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
+                                [--mode springs|contacts] [--rrd FILE] [--force] [--json]
+    graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
+    graspkit view FILE.rrd [--web] [--port P]
+    graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
 
 FILE is a grasp spec (``.toml``, see :mod:`graspkit.spec`) or a matrix file (``.npz`` or
 ``.mat``, see :mod:`graspkit.matrixfile`).
@@ -12,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import sys
 from collections.abc import Sequence
 
@@ -19,7 +26,7 @@ from . import __version__
 from .errors import GraspkitError, InputError
 from .linalg import DEFAULT_RTOL
 
-VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta")
+VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--amplitudes")
 
 
 def _vector(text: str) -> list[float]:
@@ -64,6 +71,45 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("spec", metavar="SPEC.toml")
     e.add_argument("-o", "--output", required=True, metavar="FILE", help="output matrix file (.npz or .mat)")
     e.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+
+    v = sub.add_parser(
+        "validate",
+        help="replay predictions in MuJoCo simulation and compare with eq. (18)",
+        description="Replay the quasi-static predictions in MuJoCo and report, per variable, the relative "
+        "error and the fitted convergence order (2 for a correct linearization). Without inputs, every unit "
+        "direction of dsigma_r and of dw is validated.",
+    )
+    v.add_argument("spec", metavar="SPEC.toml")
+    v.add_argument("--dw", type=_vector, metavar="a,b,..", help="a wrench input direction")
+    v.add_argument("--dsigma-r", type=_vector, metavar="a,b,..", help="a synergy input direction")
+    v.add_argument("--subspace", metavar="NAME", help="replay every basis vector of a subspace (e.g. kinematic_grasp)")
+    v.add_argument("--amplitudes", type=_vector, metavar="a1,a2,..", help="amplitudes (default 0.01,0.003,0.001)")
+    v.add_argument("--mode", choices=("springs", "contacts"), default="springs",
+                   help="springs: contacts as graspkit's linear springs (default); contacts: MuJoCo's own contacts")
+    v.add_argument("--rrd", metavar="FILE", help="write a Rerun recording of the replays")
+    v.add_argument("--force", action="store_true", help="overwrite the recording if it exists")
+    v.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
+
+    an = sub.add_parser("animate", help="record each basis vector of a subspace as a motion and force pattern",
+                        description="Write a Rerun recording with each basis vector of a subspace as a loop of motion and "
+                        "contact forces (like the paper's Fig. 3 plates).")
+    an.add_argument("spec", metavar="SPEC.toml")
+    an.add_argument("--subspace", required=True, metavar="NAME")
+    an.add_argument("--rrd", required=True, metavar="FILE")
+    an.add_argument("--force", action="store_true", help="overwrite the recording if it exists")
+
+    vw = sub.add_parser("view", help="open a recording in the Rerun viewer")
+    vw.add_argument("rrd", metavar="FILE.rrd")
+    vw.add_argument("--web", action="store_true", help="serve a web viewer on 127.0.0.1 instead of a native window")
+    vw.add_argument("--port", type=int, default=9090, help="web viewer HTTP port (default 9090)")
+    vw.add_argument("--grpc-port", type=int, default=9876, help="port of the recording server behind it (default 9876)")
+
+    r = sub.add_parser("render", help="draw the grasp with contact frames and forces to a PNG")
+    r.add_argument("spec", metavar="SPEC.toml")
+    r.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    r.add_argument("--width", type=int, default=960)
+    r.add_argument("--height", type=int, default=720)
+    r.add_argument("--force", action="store_true", help="overwrite FILE.png if it exists")
     return parser
 
 
@@ -116,15 +162,126 @@ def cmd_extract(args) -> int:
     return 0
 
 
+def cmd_validate(args) -> int:
+    import numpy as np
+
+    from .grasp import load_grasp
+    from .validation import DEFAULT_AMPLITUDES, validate
+
+    grasp = load_grasp(args.spec, progress=_progress)
+    nw, ns = grasp.model.sizes["w"], grasp.model.sizes["sigma"]
+    cases = None
+    if args.subspace is not None:
+        if args.dw is not None or args.dsigma_r is not None:
+            raise InputError("give --subspace or an input direction (--dw, --dsigma-r), not both")
+        cases = subspace_cases(grasp, args.subspace)
+    elif args.dw is not None or args.dsigma_r is not None:
+        dw = np.zeros(nw) if args.dw is None else np.asarray(args.dw)
+        dsr = np.zeros(ns) if args.dsigma_r is None else np.asarray(args.dsigma_r)
+        for name, vec, n in (("--dw", dw, nw), ("--dsigma-r", dsr, ns)):
+            if vec.size != n:
+                raise InputError(f"{name} has {vec.size} entries; expected {n}")
+        cases = [("input", dw, dsr)]
+    amplitudes = args.amplitudes if args.amplitudes is not None else DEFAULT_AMPLITUDES
+    if args.mode == "springs":
+        from .simulation import SpringReplay
+
+        replay = SpringReplay(grasp)
+    else:
+        from .contactsim import ContactReplay
+
+        replay = ContactReplay(grasp)
+    hooks = {}
+    recorder = None
+    if args.rrd:
+        from .recording import Recorder, ValidationRecording
+
+        recorder = Recorder(args.rrd, force=args.force)
+        logging = ValidationRecording(recorder, replay)
+        hooks = dict(on_case=logging.start_case, on_frame=logging.frame, frame_every=logging.frame_every)
+    result = validate(grasp, mode=args.mode, cases=cases, amplitudes=amplitudes, progress=_progress, replay=replay, **hooks)
+    if recorder is not None:
+        logging.finish(result)
+        recorder.close()
+        _progress(f"wrote {args.rrd}")
+    print(json.dumps(result.to_dict(), indent=1) if args.json else result.report())
+    if not result.all_settled:
+        _progress("error: some replays did not settle (see 'settled' above)")
+        return 1
+    return 0
+
+
+def subspace_cases(grasp, name: str):
+    """(label, dw, dsigma_r) of every basis vector of a subspace: its inputs replay it."""
+    from .analysis import analyze
+
+    sub = analyze(grasp.model).decomposition[name]
+    if sub.dim == 0:
+        raise InputError(f"subspace {name!r} is empty (dim 0) for this grasp: nothing to replay")
+    return [(f"{name}[{k}]", sub.vector(k)["w"], sub.vector(k)["sigma_r"]) for k in range(sub.dim)]
+
+
+def cmd_animate(args) -> int:
+    from .analysis import analyze
+    from .grasp import load_grasp
+    from .recording import Recorder, record_subspace
+
+    grasp = load_grasp(args.spec, progress=_progress)
+    sub = analyze(grasp.model).decomposition[args.subspace]
+    if sub.dim == 0:
+        raise InputError(f"subspace {args.subspace!r} is empty (dim 0) for this grasp: nothing to animate")
+    recorder = Recorder(args.rrd, force=args.force)
+    record_subspace(recorder, grasp, sub)
+    recorder.close()
+    _progress(f"wrote {args.rrd}: {sub.dim} basis vector(s) of {args.subspace}")
+    return 0
+
+
+def view_command(path: str, *, web: bool, port: int = 9090, grpc_port: int = 9876) -> list[str]:
+    """The ``rerun`` command that opens ``path``; with ``web``, a web viewer on 127.0.0.1:``port``
+    fed by a recording server on 127.0.0.1:``grpc_port``."""
+    cmd = [sys.executable, "-m", "rerun", path]
+    if web:
+        cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
+    return cmd
+
+
+def cmd_view(args) -> int:
+    from pathlib import Path
+
+    path = Path(args.rrd)
+    if path.suffix != ".rrd" or not path.is_file():
+        raise InputError(f"{path}: no such recording (a .rrd file written by graspkit validate --rrd or animate)")
+    if not args.web and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+        raise InputError("no display for a native viewer here; use --web to serve a web viewer on 127.0.0.1")
+    if args.web:
+        _progress(f"serving {path} at http://127.0.0.1:{args.port} (Ctrl-C to stop)")
+    return subprocess.call(view_command(str(path), web=args.web, port=args.port, grpc_port=args.grpc_port))
+
+
+def cmd_render(args) -> int:
+    from .grasp import load_grasp
+    from .render import render_grasp
+
+    grasp = load_grasp(args.spec, progress=_progress)
+    path = render_grasp(grasp, args.output, width=args.width, height=args.height, force=args.force)
+    _progress(f"wrote {path}")
+    return 0
+
+
+COMMANDS = {"extract": cmd_extract, "validate": cmd_validate, "animate": cmd_animate, "view": cmd_view, "render": cmd_render}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(_join_negative_vectors(sys.argv[1:] if argv is None else argv))
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # offscreen rendering; read when MuJoCo is imported
     try:
         if args.command == "analyze":
             if not (0 < args.rtol < 1):
                 raise InputError(f"--rtol must be in (0, 1); got {args.rtol}")
             return cmd_analyze(args)
-        if args.command == "extract":
-            return cmd_extract(args)
+        return COMMANDS[args.command](args)
     except GraspkitError as exc:
         print(f"graspkit: error: {exc}", file=sys.stderr)
         return 2

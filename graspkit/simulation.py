@@ -193,6 +193,19 @@ class SpringReplay:
         eta = self.Ks @ (sigma_r - sigma)
         return {"fc": fc, "tau": tau, "eta": eta, "sigma": sigma, "q": q.copy(), "u": d.qpos[self.chain_qpos].copy()}
 
+    def world_forces(self, fc) -> tuple[np.ndarray, np.ndarray]:
+        """(points, forces): the object's material points and the force part of each contact's
+        fc in world coordinates, at the current kinematics. Shapes (ncontacts, 3)."""
+        d = self.data
+        points, forces, start = [], [], 0
+        for c, size in zip(self.contacts, self.sizes):
+            Ro = d.xmat[c.object_body].reshape(3, 3)
+            Rc = Ro @ self.R_ref[c.object_body].T @ c.frame
+            points.append(d.xpos[c.object_body] + Ro @ c.r_object)
+            forces.append(Rc @ (c.B.T @ np.asarray(fc)[start : start + size])[:3])
+            start += size
+        return np.array(points), np.array(forces)
+
     def _object_frame_wrench(self, w, qfrc) -> None:
         m, d = self.model, self.data
         b = self.contacts[0].object_body
@@ -250,7 +263,9 @@ class SpringReplay:
         settled = False
         residual = velocity = ex = ev = np.inf
         state: dict = {}
-        while d.time < self.max_time:
+        max_steps = int(np.ceil(self.max_time / m.opt.timestep)) + 1
+        bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        while d.time < self.max_time and steps < max_steps:
             mujoco.mj_step1(m, d)
             qfrc[:] = 0.0
             state = self._state_forces(dw, dsigma_r, qfrc)
@@ -270,6 +285,11 @@ class SpringReplay:
                     break
             qfrc[self.dofs] -= self.C @ v
             mujoco.mj_step2(m, d)
+            if d.warning[bad].number:  # MuJoCo resets the state (and time) when it diverges
+                raise SimulationError(
+                    f"the replay diverged after {steps} steps (MuJoCo: bad acceleration, state reset); "
+                    f"time step {m.opt.timestep:.3g} s against the fastest mode's period {2 * np.pi / self.omega_max:.3g} s"
+                )
             steps += 1
             now = _time.perf_counter()
             if progress is not None and now - last_report > 1.0:

@@ -7,9 +7,12 @@ amplitude a, the replay settles to (dq, du, dfc, dtau, dsigma) and the predictio
 against log a: 2 for a correct linearization, 1 when a derivative term is wrong.
 
 A prediction is negligible when it is below 1e-6 of what that variable reaches for the case's
-unit input at that amplitude's scale (the norm of its rows of the canonical form); errors
-below ``precision`` (relative) are the replay's resolution and stay out of the order fit, and
-a variable whose errors are all below it gets order None ("linear to the replay's precision").
+unit input (the norm of its rows of the canonical form, times the amplitude): then the relative
+error is None, and the absolute error (the simulated deviation itself) still has an order, so
+that e.g. replaying a kinematic grasp displacement shows dfc = O(a^2). Errors below
+``precision`` times max(||pred||, reach) are the replay's resolution and stay out of the order
+fit; a variable whose errors are all below it gets order None ("linear to the replay's
+precision").
 
 Amplitude units: dsigma_r in the synergy's own units [rad]; dw in units of the grasp's force
 scale (the largest preload component, 1 N without preload) for forces, times the model extent
@@ -45,10 +48,11 @@ class Case:
     dw: np.ndarray
     dsigma_r: np.ndarray
     amplitudes: tuple[float, ...]
-    relative_error: dict  # variable -> [per amplitude] or None
-    order: dict  # variable -> float or None
+    relative_error: dict  # variable -> [per amplitude] or None (negligible prediction)
+    order: dict  # variable -> float or None (unresolved: linear to the replay's precision)
     settled: tuple[bool, ...]
     residual: tuple[float, ...]
+    absolute_error: dict = field(default_factory=dict)  # variable -> [||sim - pred|| per amplitude]
     sim: tuple[dict, ...] = field(repr=False, default=())
     pred: tuple[dict, ...] = field(repr=False, default=())
     label: str = ""
@@ -59,6 +63,7 @@ class Case:
             "input": {"dw": self.dw.tolist(), "dsigma_r": self.dsigma_r.tolist()},
             "amplitudes": list(self.amplitudes),
             "relative_error": self.relative_error,
+            "absolute_error": self.absolute_error,
             "order": self.order,
             "settled": list(self.settled),
             "residual": list(self.residual),
@@ -97,7 +102,9 @@ class Validation:
             for v in VARIABLES:
                 err, order = c.relative_error[v], c.order[v]
                 if err is None:
-                    lines.append(f"  d{v:6s} prediction negligible")
+                    absolute = ", ".join(f"{e:.2e}" for e in c.absolute_error[v])
+                    lines.append(f"  d{v:6s} prediction negligible; simulated {absolute}"
+                                 + (f"   order {order:.2f}" if order is not None else ""))
                 else:
                     errs = ", ".join(f"{e:.2e}" for e in err)
                     lines.append(f"  d{v:6s} relative error {errs}   order {order:.2f}" if order is not None
@@ -141,6 +148,7 @@ def validate(
     frame_every: float | None = None,
     replay=None,
     precision: float = PRECISION,
+    on_case=None,
 ) -> Validation:
     """Replay ``cases`` (default :func:`unit_cases`) at ``amplitudes`` and compare with eq. (18)."""
     if mode not in ("springs", "contacts"):
@@ -168,25 +176,28 @@ def validate(
         for a in amplitudes:
             if progress is not None:
                 progress(f"[{done + 1}/{total}] {label} at amplitude {a:g}")
+            pred = cf.response(dw=a * dw, dsigma_r=a * dsr)
+            if on_case is not None:
+                on_case(label, a, a * dw, a * dsr, pred)
             out = replay.run(dw=a * dw, dsigma_r=a * dsr, progress=progress, on_frame=on_frame, frame_every=frame_every)
             sims.append(out.outputs)
-            preds.append(cf.response(dw=a * dw, dsigma_r=a * dsr))
+            preds.append(pred)
             settled.append(out.settle.settled)
             residual.append(out.settle.residual)
             done += 1
-        rel, order = {}, {}
+        rel, order, absolute = {}, {}, {}
         unit = np.concatenate([dw, dsr])
         for v in VARIABLES:
-            reach = np.linalg.norm(cf.phi_i[cf.dependent.slice(v)], 2) * np.linalg.norm(unit)
+            reach = float(np.linalg.norm(cf.phi_i[cf.dependent.slice(v)], 2) * np.linalg.norm(unit))
             norms = [float(np.linalg.norm(p[v])) for p in preds]
-            if min(n / a for n, a in zip(norms, amplitudes)) <= NEGLIGIBLE * reach:
-                rel[v], order[v] = None, None
-                continue
             errs = [float(np.linalg.norm(s[v] - p[v])) for s, p in zip(sims, preds)]
-            rel[v] = [e / n for e, n in zip(errs, norms)]
-            resolved = [(a, e) for a, e, r in zip(amplitudes, errs, rel[v]) if r > precision]
+            absolute[v] = errs
+            negligible = min(n / a for n, a in zip(norms, amplitudes)) <= NEGLIGIBLE * reach
+            rel[v] = None if negligible else [e / n for e, n in zip(errs, norms)]
+            floor = [precision * max(n, reach * a) for n, a in zip(norms, amplitudes)]
+            resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
-        results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual),
+        results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,
                             tuple(sims), tuple(preds), label))
     notes = tuple(getattr(replay, "notes", ()))
     return Validation(mode, tuple(results), replay.reference_residual(), notes)

@@ -1,0 +1,252 @@
+"""Rerun recordings (``.rrd``) of grasps, replays and subspace patterns.
+
+Entity layout (open the file with ``graspkit view FILE.rrd``)::
+
+    world/<body>                   Transform3D per time (timeline ``sim_time``)
+    world/<body>/<geom>            Mesh3D (trimesh from MuJoCo's geoms, mesh geoms included)
+    contacts/points                Points3D at the contact points
+    contacts/preload               Arrows3D: the preload fc0 (force part, world)
+    contacts/predicted             Arrows3D: fc0 + predicted dfc of the current case
+    contacts/simulated             Arrows3D: the contact forces of the replay
+    residual/<case>                Scalars: static force residual during a replay
+    error/<case>/<variable>        Scalars: relative error per amplitude (timeline ``amplitude``)
+    log                            TextLog: settings and results
+
+Arrows are drawn at ``arrow_scale`` [m/N], by default a fifth of the model extent per
+largest preload (or 1 N). Rerun is imported here only, never by ``import graspkit``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .errors import GraspkitError
+
+__all__ = ["RecordingError", "Recorder", "geom_mesh"]
+
+
+class RecordingError(GraspkitError):
+    """A recording cannot be written (the file exists, the folder is missing...)."""
+
+
+def geom_mesh(m: mujoco.MjModel, g: int):
+    """A trimesh of geom ``g`` in its own frame, or None for geoms without a surface."""
+    import trimesh
+
+    t, size = int(m.geom_type[g]), m.geom_size[g]
+    T = mujoco.mjtGeom
+    if t == T.mjGEOM_BOX:
+        return trimesh.creation.box(extents=2 * size)
+    if t == T.mjGEOM_SPHERE:
+        return trimesh.creation.icosphere(subdivisions=2, radius=size[0])
+    if t == T.mjGEOM_CAPSULE:
+        return trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=[16, 8])
+    if t == T.mjGEOM_CYLINDER:
+        return trimesh.creation.cylinder(radius=size[0], height=2 * size[1], sections=24)
+    if t == T.mjGEOM_ELLIPSOID:
+        mesh = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+        mesh.apply_scale(size)
+        return mesh
+    if t == T.mjGEOM_PLANE:
+        ext = [2 * s if s > 0 else 10.0 for s in size[:2]]
+        mesh = trimesh.creation.box(extents=[ext[0], ext[1], 1e-3])
+        mesh.apply_translation([0, 0, -5e-4])
+        return mesh
+    if t == T.mjGEOM_MESH:
+        k = m.geom_dataid[g]
+        v0, nv = m.mesh_vertadr[k], m.mesh_vertnum[k]
+        f0, nf = m.mesh_faceadr[k], m.mesh_facenum[k]
+        return trimesh.Trimesh(vertices=m.mesh_vert[v0 : v0 + nv].copy(), faces=m.mesh_face[f0 : f0 + nf].copy(), process=False)
+    return None
+
+
+def _xyzw(wxyz) -> list[float]:
+    w, x, y, z = (float(v) for v in wxyz)
+    return [x, y, z, w]
+
+
+class Recorder:
+    """Writes one ``.rrd`` file (no viewer needed). Refuses to overwrite unless ``force``."""
+
+    def __init__(self, path: str | Path, *, force: bool = False, application_id: str = "graspkit"):
+        import rerun as rr
+
+        self.rr = rr
+        self.path = Path(path)
+        if self.path.suffix != ".rrd":
+            raise RecordingError(f"{self.path}: a recording file ends in .rrd")
+        if self.path.exists() and not force:
+            raise RecordingError(f"{self.path} exists; refusing to overwrite it (pass --force)")
+        if not self.path.parent.is_dir():
+            raise RecordingError(f"{self.path}: folder {self.path.parent} does not exist")
+        self.rec = rr.RecordingStream(application_id)
+        self.rec.save(str(self.path))
+        self.time_offset = 0.0
+        self.arrow_scale = 1.0
+        self._bodies: list[int] = []
+
+    # --- scene ----------------------------------------------------------------------------------
+    def log_scene(self, m: mujoco.MjModel, *, bodies=None) -> None:
+        """Static meshes of every geom of ``bodies`` (default all but the world's static geoms)."""
+        rr = self.rr
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(m.nbody)]
+        self._names = names
+        self._bodies = list(range(1, m.nbody)) if bodies is None else list(bodies)
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            if b not in self._bodies and b != 0:
+                continue
+            if m.geom_group[g] >= 3:  # MuJoCo's convention: groups 3+ are collision-only
+                continue
+            mesh = geom_mesh(m, g)
+            if mesh is None:
+                continue
+            gname = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+            path = f"world/{names[b]}/{gname}" if b else f"world/{gname}"
+            rgba = (np.clip(m.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
+            self.rec.log(path, rr.Transform3D(translation=m.geom_pos[g], quaternion=_xyzw(m.geom_quat[g])), static=True)
+            self.rec.log(
+                path,
+                rr.Mesh3D(
+                    vertex_positions=np.asarray(mesh.vertices, dtype=np.float32),
+                    triangle_indices=np.asarray(mesh.faces, dtype=np.uint32),
+                    vertex_normals=np.asarray(mesh.vertex_normals, dtype=np.float32),
+                    albedo_factor=rgba,
+                ),
+                static=True,
+            )
+
+    def set_time(self, t: float) -> None:
+        self.rec.set_time("sim_time", duration=self.time_offset + float(t))
+
+    def log_bodies(self, d: mujoco.MjData) -> None:
+        for b in self._bodies:
+            self.rec.log(f"world/{self._names[b]}", self.rr.Transform3D(translation=d.xpos[b], quaternion=_xyzw(d.xquat[b])))
+
+    # --- contacts ---------------------------------------------------------------------------------
+    def log_contacts(self, name: str, points, forces, color) -> None:
+        """Arrows for contact forces: ``forces`` (n, 3) world [N] at ``points`` (n, 3)."""
+        rr = self.rr
+        self.rec.log(f"contacts/{name}", rr.Arrows3D(origins=np.asarray(points), vectors=np.asarray(forces) * self.arrow_scale,
+                                                     colors=[color] * len(points)))
+
+    def log_points(self, points) -> None:
+        self.rec.log("contacts/points", self.rr.Points3D(np.asarray(points), radii=0.01 * self.arrow_scale_length))
+
+    def text(self, message: str, *, level: str = "INFO") -> None:
+        self.rec.log("log", self.rr.TextLog(message, level=level))
+
+    def scalar(self, path: str, value: float) -> None:
+        self.rec.log(path, self.rr.Scalars(float(value)))
+
+    def close(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()
+
+    @property
+    def arrow_scale_length(self) -> float:
+        return getattr(self, "_extent", 1.0)
+
+    def configure(self, *, extent: float, force: float) -> None:
+        self._extent = float(extent)
+        self.arrow_scale = 0.2 * float(extent) / (force if force > 0 else 1.0)
+
+
+PRELOAD, PREDICTED, SIMULATED = (120, 120, 120, 255), (60, 130, 255, 255), (255, 90, 40, 255)
+
+
+class ValidationRecording:
+    """Callbacks for :func:`graspkit.validation.validate` that log every replay to a recorder:
+    bodies and simulated contact forces along ``sim_time`` (runs one after another), the
+    predicted forces of each case, the residual, and at the end the relative errors."""
+
+    def __init__(self, recorder: Recorder, replay, *, frame_every: float | None = None):
+        self.rec, self.replay = recorder, replay
+        grasp = replay.grasp
+        force = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
+        recorder.configure(extent=float(replay.model.stat.extent), force=force)
+        recorder.log_scene(replay.model)
+        self.frame_every = frame_every if frame_every is not None else 0.05 * 2 * np.pi / replay.omega_min
+        self._last = 0.0
+        self._label = ""
+        recorder.set_time(0.0)
+        replay.data.qpos[:] = replay.qpos_ref
+        mujoco.mj_kinematics(replay.model, replay.data)
+        points, forces = replay.world_forces(replay.fc0)
+        recorder.log_points(points)
+        recorder.log_contacts("preload", points, forces, PRELOAD)
+        recorder.text(f"grasp {grasp.spec.path}: {len(grasp.contacts)} contacts, joints {', '.join(grasp.joints)}")
+
+    def start_case(self, label: str, amplitude: float, dw, dsigma_r, pred: dict) -> None:
+        self.rec.time_offset += self._last + (self.frame_every or 0.0)
+        self._last = 0.0
+        self._label = f"{label}@{amplitude:g}"
+        self.rec.set_time(0.0)
+        d = self.replay.data
+        d.qpos[:] = self.replay.qpos_ref
+        mujoco.mj_kinematics(self.replay.model, d)
+        points, forces = self.replay.world_forces(self.replay.fc0 + pred["fc"])
+        self.rec.log_contacts("predicted", points, forces, PREDICTED)
+        self.rec.text(f"case {label} at amplitude {amplitude:g}: dw = {np.round(dw, 6).tolist()}, "
+                      f"dsigma_r = {np.round(dsigma_r, 6).tolist()}")
+
+    def frame(self, t: float, replay, state: dict) -> None:
+        self._last = t
+        self.rec.set_time(t)
+        self.rec.log_bodies(replay.data)
+        points, forces = replay.world_forces(state["fc"])
+        self.rec.log_contacts("simulated", points, forces, SIMULATED)
+        qfrc = replay.data.qfrc_applied[replay.dofs]
+        self.rec.scalar(f"residual/{self._label}", float(np.max(np.abs(qfrc))))
+
+    def finish(self, validation) -> None:
+        rec = self.rec
+        for case in validation.cases:
+            for k, a in enumerate(case.amplitudes):
+                rec.rec.set_time("amplitude", sequence=k)
+                for v, errs in case.relative_error.items():
+                    if errs is not None:
+                        rec.scalar(f"error/{case.label}/{v}", errs[k])
+        rec.rec.reset_time()
+        rec.text(validation.report())
+
+
+def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) -> None:
+    """Each basis vector of ``subspace`` as a loop of motion and force (like the paper's Fig. 3):
+    q = q_ref + s alpha dq, u = s alpha du, fc = fc0 + s alpha dfc, s = sin(2 pi t), one second
+    of ``sim_time`` per basis vector, alpha chosen so that the motion or the force change shows."""
+    from .simulation import SpringReplay
+
+    replay = SpringReplay(grasp)
+    m, d = replay.model, replay.data
+    extent = float(m.stat.extent)
+    force = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
+    recorder.configure(extent=extent, force=force)
+    recorder.log_scene(m)
+    recorder.text(f"subspace {subspace.name}: dim {subspace.dim} (zero: {', '.join(subspace.zero)}; "
+                  f"non-zero: {', '.join(subspace.nonzero) or 'none'})")
+    J, G = grasp.model.J, grasp.model.G
+    for k in range(subspace.dim):
+        v = subspace.vector(k)
+        motion = max(float(np.max(np.abs(J @ v["q"]))), float(np.max(np.abs(G.T @ v["u"]))))
+        dforce = float(np.max(np.abs(v["fc"])))
+        alpha = min(0.05 * extent / motion if motion > 0 else np.inf, 0.5 * force / dforce if dforce > 0 else np.inf)
+        alpha = 1.0 if not np.isfinite(alpha) else alpha
+        recorder.text(f"basis vector {k}: alpha = {alpha:.3g}; dq = {np.round(v['q'], 4).tolist()}, "
+                      f"du = {np.round(v['u'], 4).tolist()}, dfc = {np.round(v['fc'], 4).tolist()}")
+        for j in range(frames + 1):
+            s = np.sin(2 * np.pi * j / frames)
+            qvel = np.zeros(m.nv)
+            qvel[replay.hand_dofs] = s * alpha * v["q"]
+            qvel[replay.object_dofs] = s * alpha * v["u"]
+            d.qpos[:] = replay.qpos_ref
+            mujoco.mj_integratePos(m, d.qpos, qvel, 1.0)
+            mujoco.mj_kinematics(m, d)
+            recorder.set_time(k + j / frames)
+            recorder.log_bodies(d)
+            points, forces = replay.world_forces(replay.fc0 + s * alpha * v["fc"])
+            recorder.log_contacts("pattern", points, forces, SIMULATED)
+            recorder.scalar(f"pattern/{subspace.name}/amplitude", s * alpha)

@@ -1,0 +1,134 @@
+"""Rerun recordings, read back with rerun.chunk.RrdReader; pictures; the viewer command."""
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graspkit.cli import main, view_command
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = ROOT / "models" / "seed_power_grasp_synergy.toml"
+
+
+def read(path):
+    import rerun.chunk
+
+    entities, timelines, columns = {}, set(), {}
+    for chunk in rerun.chunk.RrdReader(path).stream():
+        batch = chunk.to_record_batch()
+        entities[chunk.entity_path] = entities.get(chunk.entity_path, 0) + chunk.num_rows
+        timelines |= set(chunk.timeline_names)
+        for name in batch.schema.names:
+            columns.setdefault(chunk.entity_path, set()).add(name)
+    return entities, timelines, columns
+
+
+def text_log(path):
+    import rerun.chunk
+
+    out = []
+    for chunk in rerun.chunk.RrdReader(path).stream():
+        if chunk.entity_path == "/log":
+            batch = chunk.to_record_batch()
+            name = [n for n in batch.schema.names if n.endswith(":text")][0]
+            out += [t for row in batch.column(name).to_pylist() for t in row]
+    return "\n".join(out)
+
+
+@pytest.fixture(scope="module")
+def validation_rrd(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rrd") / "validation.rrd"
+    assert main(["validate", str(SPEC), "--dsigma-r", "1", "--amplitudes", "0.002,0.001", "--rrd", str(path)]) == 0
+    return path
+
+
+def test_validation_recording_holds_scene_forces_and_errors(validation_rrd):
+    entities, timelines, columns = read(validation_rrd)
+    assert "sim_time" in timelines and "amplitude" in timelines
+    meshes = [e for e, cols in columns.items() if any(c.startswith("Mesh3D:") for c in cols)]
+    assert len(meshes) == 9  # the square and the eight capsule links
+    assert "/world/object/square" in meshes and "/world/f1l4/f1g4" in meshes
+    assert entities["/world/object"] > 10  # the object's transform along sim_time
+    for name in ("preload", "predicted", "simulated"):
+        assert any(c.startswith("Arrows3D:") for c in columns[f"/contacts/{name}"]), name
+    assert any(e.startswith("/residual/") for e in entities)
+    assert "/error/input/fc" in entities
+    log = text_log(validation_rrd)
+    assert "case input at amplitude 0.002" in log and "validation by simulation" in log
+
+
+def test_recording_refuses_to_overwrite(validation_rrd, capsys):
+    assert main(["validate", str(SPEC), "--dsigma-r", "1", "--rrd", str(validation_rrd)]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err
+
+
+def test_animate_subspace_like_fig_3(tmp_path):
+    path = tmp_path / "kgd.rrd"
+    assert main(["animate", str(ROOT / "models" / "seed_power_grasp.toml"), "--subspace", "kinematic_grasp",
+                 "--rrd", str(path)]) == 0
+    entities, timelines, columns = read(path)
+    assert "sim_time" in timelines
+    assert entities["/world/object"] == 3 * 41  # 3 basis vectors, 41 frames each
+    log = text_log(path)
+    assert log.count("basis vector") == 3 and "subspace kinematic_grasp: dim 3" in log
+    assert main(["animate", str(ROOT / "models" / "seed_power_grasp_synergy.toml"), "--subspace", "kinematic_grasp",
+                 "--rrd", str(tmp_path / "x.rrd")]) == 2
+
+
+def test_render_draws_the_grasp_with_forces(tmp_path):
+    from PIL import Image
+
+    path = tmp_path / "seed.png"
+    assert main(["render", str(ROOT / "models" / "seed_power_grasp.toml"), "-o", str(path), "--width", "320",
+                 "--height", "240"]) == 0
+    image = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    assert image.shape == (240, 320, 3) and image.std() > 10
+    orange = (image[..., 0] > 200) & (image[..., 1] > 90) & (image[..., 1] < 190) & (image[..., 2] < 80)
+    assert orange.sum() > 50  # the preload arrows
+    assert main(["render", str(ROOT / "models" / "seed_power_grasp.toml"), "-o", str(path)]) == 2
+
+
+def test_view_command_and_errors(tmp_path, capsys, monkeypatch):
+    cmd = view_command("x.rrd", web=True, port=9091)
+    assert cmd[:3] == [sys.executable, "-m", "rerun"] and "--bind" in cmd and "127.0.0.1" in cmd
+    assert main(["view", str(tmp_path / "none.rrd")]) == 2
+    assert "no such recording" in capsys.readouterr().err
+    (tmp_path / "r.rrd").write_bytes(b"")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    assert main(["view", str(tmp_path / "r.rrd")]) == 2
+    assert "--web" in capsys.readouterr().err
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_web_viewer_serves_on_localhost(validation_rrd):
+    import signal
+
+    port, grpc_port = free_port(), free_port()
+    # its own session: the rerun wrapper starts a viewer binary, and both must end with the test
+    proc = subprocess.Popen(view_command(str(validation_rrd), web=True, port=port, grpc_port=grpc_port),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ),
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 30
+        while time.time() < deadline:
+            try:
+                with socket.create_connection(("127.0.0.1", port), timeout=1):
+                    break
+            except OSError:
+                time.sleep(0.3)
+        else:
+            pytest.fail("the web viewer did not listen on 127.0.0.1")
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=10)

@@ -1,0 +1,128 @@
+"""Simulation against prediction: spring-mode replays in MuJoCo confirm eq. (18).
+
+On the paper's example the replay converges with order >= 1.9 and relative error < 1e-3 at
+amplitude 1e-3 for the synergy and for wrench inputs; replaying the kinematic grasp
+displacements leaves the contact forces at their preload to second order; and a model with a
+wrong derivative term is caught (order 1).
+"""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graspkit import GraspModel
+from graspkit.cli import main, subspace_cases
+from graspkit.grasp import load_grasp
+from graspkit.simulation import SimulationError, SpringReplay
+from graspkit.validation import validate
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = Path(__file__).parent / "scenes"
+
+
+@pytest.fixture(scope="module")
+def synergy_grasp():
+    return load_grasp(ROOT / "models" / "seed_power_grasp_synergy.toml")
+
+
+@pytest.fixture(scope="module")
+def synergy_validation(synergy_grasp):
+    return validate(synergy_grasp, amplitudes=(1e-2, 3e-3, 1e-3))
+
+
+def test_reference_is_an_exact_equilibrium(synergy_grasp):
+    assert SpringReplay(synergy_grasp).reference_residual() < 1e-12
+
+
+def test_seed_synergy_and_wrench_inputs_converge_with_order_two(synergy_validation):
+    v = synergy_validation
+    assert v.all_settled
+    labels = [c.label for c in v.cases]
+    assert labels == ["dsigma_r[0]", "dw[0]", "dw[1]", "dw[2]"]
+    for case in v.cases:
+        orders = {k: o for k, o in case.order.items() if o is not None}
+        assert orders, case.label
+        assert min(orders.values()) >= 1.9, (case.label, orders)
+        for var, errs in case.relative_error.items():
+            if errs is not None:
+                assert errs[-1] < 1e-3, (case.label, var, errs)  # at amplitude 1e-3
+
+
+def test_simulated_response_matches_eq_32(synergy_validation):
+    case = synergy_validation.cases[0]
+    a = case.amplitudes[-1]
+    expected = np.array([0.5043, 0.5043, 0.5043, -0.5043, -0.5043, 0.5043, -0.5043, -0.5043])
+    np.testing.assert_allclose(case.sim[-1]["fc"] / a, expected, atol=2e-4)
+    # eq. (33): the object does not move to first order (what remains is O(a^2))
+    assert np.max(np.abs(case.sim[-1]["u"])) < 1e-5 * a
+    assert np.max(np.abs(case.sim[0]["u"])) / np.max(np.abs(case.sim[-1]["u"])) > 0.5 * (case.amplitudes[0] / a) ** 2
+
+
+def test_kinematic_grasp_replay_keeps_the_preload_to_second_order():
+    grasp = load_grasp(ROOT / "models" / "seed_power_grasp.toml")
+    cases = subspace_cases(grasp, "kinematic_grasp")
+    assert len(cases) == 3
+    v = validate(grasp, cases=cases[:1], amplitudes=(4e-3, 2e-3, 1e-3))  # eq. (28): du_x
+    case = v.cases[0]
+    assert case.relative_error["fc"] is None  # the prediction is dfc = 0
+    assert case.order["fc"] >= 1.9
+    dfc = np.array(case.absolute_error["fc"])
+    du = np.array([np.linalg.norm(s["u"]) for s in case.sim])
+    assert np.all(dfc < 1e-2 * du * 10)  # |dfc| / (Kc |du|) = O(a)
+    np.testing.assert_allclose(case.sim[-1]["q"] / case.amplitudes[-1], [-1, 1, 0, 0, -1, 1, 0, 0], atol=2e-3)
+
+
+def test_a_wrong_derivative_term_shows_order_one(synergy_grasp):
+    wrong = dataclasses.replace(synergy_grasp, model=GraspModel(**{
+        **{k: getattr(synergy_grasp.model, k) for k in ("G", "J", "S", "Kc", "Kq", "Ks", "Uj", "Ug")},
+        "contact_sizes": synergy_grasp.model.contact_sizes, "Qj": None}))
+    v = validate(wrong, cases=[("dsigma_r", np.zeros(3), np.ones(1))], amplitudes=(1e-2, 3e-3, 1e-3))
+    orders = [o for o in v.cases[0].order.values() if o is not None]
+    assert min(orders) < 1.2
+
+
+def test_spatial_grasp_under_gravity_converges():
+    grasp = load_grasp(SCENES / "pinch.toml", progress=lambda s: None)
+    v = validate(grasp, amplitudes=(1e-2, 3e-3, 1e-3))
+    assert v.all_settled and v.reference_residual < 1e-9
+    orders = [o for c in v.cases for o in c.order.values() if o is not None]
+    assert orders and min(orders) >= 1.9
+
+
+def test_not_settling_is_reported_and_divergence_raises(synergy_grasp):
+    replay = SpringReplay(synergy_grasp, max_time=0.05)
+    out = replay.run(dsigma_r=np.ones(1) * 1e-3)
+    assert not out.settle.settled and out.settle.velocity > 0
+    replay = SpringReplay(synergy_grasp)
+    replay.model.opt.timestep = 50.0 / replay.omega_max  # far past the explicit stability limit
+    with pytest.raises(SimulationError, match="diverged"):
+        replay.run(dsigma_r=np.ones(1) * 1e-3)
+
+
+def test_validate_cli_json(capsys):
+    spec = str(ROOT / "models" / "seed_power_grasp_synergy.toml")
+    code = main(["validate", spec, "--dsigma-r", "1", "--amplitudes", "0.004,0.002,0.001", "--json"])
+    captured = capsys.readouterr()
+    assert code == 0
+    doc = json.loads(captured.out)
+    assert doc["mode"] == "springs" and len(doc["cases"]) == 1
+    case = doc["cases"][0]
+    assert set(case) >= {"input", "amplitudes", "relative_error", "order", "settled", "residual"}
+    assert set(case["input"]) == {"dw", "dsigma_r"}
+    assert set(case["relative_error"]) == set(case["order"]) == {"fc", "u", "q", "tau", "sigma"}
+    assert case["relative_error"]["u"] is None  # eq. (33): du = 0, nothing to compare
+    assert case["order"]["fc"] >= 1.9 and all(case["settled"])
+    assert "settling" in captured.err or "[1/3]" in captured.err  # progress is shown
+
+
+def test_validate_cli_errors(capsys):
+    spec = str(ROOT / "models" / "seed_power_grasp_synergy.toml")
+    assert main(["validate", spec, "--dsigma-r", "1,2"]) == 2
+    assert "--dsigma-r has 2 entries; expected 1" in capsys.readouterr().err
+    assert main(["validate", spec, "--subspace", "kinematic_grasp"]) == 2
+    assert "is empty (dim 0)" in capsys.readouterr().err
+    assert main(["validate", spec, "--amplitudes", "0,-1"]) == 2
+    assert "amplitudes must be positive" in capsys.readouterr().err
