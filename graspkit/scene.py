@@ -88,6 +88,7 @@ class Scene:
     qpos_ref: np.ndarray
     contacts: list[DetectedContact]
     notes: list[str] = field(default_factory=list)
+    mjspec: object = field(default=None, repr=False)  # the MjSpec the analysis model compiled from
 
     @property
     def hand_joint_names(self) -> list[str]:
@@ -137,7 +138,7 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     _reach_reference(spec, m, d, notes, progress)
     mujoco.mj_forward(m, d)
 
-    am, chain = _analysis_model(spec, m, d, obj)
+    am, chain, mjspec = _analysis_model(spec, m, d, obj)
     ad = mujoco.MjData(am)
     new_other = [j for j in range(am.njnt) if j not in chain]
     if len(new_other) != len(other_joints):  # pragma: no cover - MjSpec keeps the other joints
@@ -151,7 +152,7 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     if spec.planar:
         _check_planar(spec, am, ad, qpos, hand_new)
     contacts = _detect(spec, am, ad, qpos, obj, obj_tree, hand_new, notes)
-    scene = Scene(spec, m, d, am, ad, obj, hand_new, tuple(chain), qpos, contacts, notes)
+    scene = Scene(spec, m, d, am, ad, obj, hand_new, tuple(chain), qpos, contacts, notes, mjspec)
     scene.reset()
     return scene
 
@@ -229,7 +230,7 @@ def _reach_reference(spec, m, d, notes, progress) -> None:
     notes.append(f"reference: settled in {d.time:.3f} s (max |qvel| {vmax:.1e})")
 
 
-def _analysis_model(spec, m, d, obj) -> tuple[mujoco.MjModel, list[int]]:
+def _analysis_model(spec, m, d, obj) -> tuple[mujoco.MjModel, list[int], mujoco.MjSpec]:
     s = mujoco.MjSpec.from_file(str(spec.mjcf))
     body = s.body(spec.object)
     for joint in list(body.joints):
@@ -270,7 +271,7 @@ def _analysis_model(spec, m, d, obj) -> tuple[mujoco.MjModel, list[int]]:
             f"{spec.mjcf}: replacing the object's joints by the virtual chain failed: {str(exc).strip()} "
             "(do actuators, tendons or equalities refer to the object's joints?)"
         ) from None
-    return am, [mujoco.mj_name2id(am, _OBJ.mjOBJ_JOINT, n) for n in names]
+    return am, [mujoco.mj_name2id(am, _OBJ.mjOBJ_JOINT, n) for n in names], s
 
 
 def _check_planar(spec, m, d, qpos, hand) -> None:

@@ -90,10 +90,11 @@ class SpringReplay:
         if grasp.scene is None or not grasp.material:
             raise SimulationError("spring mode needs a grasp extracted from an MJCF spec (graspkit.grasp.load_grasp)")
         self.grasp = grasp
+        self.notes: list[str] = []
         scene, gm = grasp.scene, grasp.model
-        m = copy.deepcopy(scene.model)
+        m = self._build_model(grasp)
         m.opt.gravity[:] = 0.0
-        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
         m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
         m.jnt_stiffness[:] = 0.0
         m.dof_damping[:] = 0.0
@@ -125,6 +126,12 @@ class SpringReplay:
         self.sizes = [c.size for c in self.contacts]
 
     # --- set-up ---------------------------------------------------------------------------
+    def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
+        """The simulated model: the analysis model with MuJoCo's contacts off."""
+        m = copy.deepcopy(grasp.scene.model)
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        return m
+
     def tangent_stiffness(self) -> np.ndarray:
         """-d(generalized force)/d(q, u) at the reference, from the model's matrices (eq. 14)."""
         gm = self.grasp.model
@@ -160,9 +167,25 @@ class SpringReplay:
     # --- forces -----------------------------------------------------------------------------
     def _state_forces(self, dw, dsigma_r, qfrc: np.ndarray) -> dict:
         """Add every model force at the current kinematics to ``qfrc``; returns the state."""
+        d = self.data
+        fc = self._contact_forces(qfrc)
+        q = d.qpos[self.hand_qpos]
+        sigma_r = self.sigma_r0 + dsigma_r
+        sigma = scipy.linalg.lu_solve(self._synergy, self.Ks @ sigma_r - self.S.T @ self.Kq @ (self.qr0 - q))
+        tau = self.Kq @ (self.qr0 + self.S @ sigma - q)
+        qfrc[self.hand_dofs] += tau
+        w = self.w0 + dw
+        if self.wrench_frame == "world":
+            qfrc[self.object_dofs] += w
+        else:
+            self._object_frame_wrench(w, qfrc)
+        eta = self.Ks @ (sigma_r - sigma)
+        return {"fc": fc, "tau": tau, "eta": eta, "sigma": sigma, "q": q.copy(), "u": d.qpos[self.chain_qpos].copy()}
+
+    def _contact_forces(self, qfrc: np.ndarray) -> np.ndarray:
+        """Spring forces fc = fc0 + K_c p between the material points, added to ``qfrc``."""
         m, d = self.model, self.data
-        p = []
-        frames = []
+        p, frames = [], []
         for c in self.contacts:
             Rh, Ro = d.xmat[c.hand_body].reshape(3, 3), d.xmat[c.object_body].reshape(3, 3)
             dRo = Ro @ self.R_ref[c.object_body].T
@@ -180,18 +203,15 @@ class SpringReplay:
             F, M = Rc @ w6[:3], Rc @ w6[3:]
             mujoco.mj_applyFT(m, d, F, M, p_o, c.object_body, qfrc)
             mujoco.mj_applyFT(m, d, -F, -M, p_h if self.point == "material" else p_o, c.hand_body, qfrc)
-        q = d.qpos[self.hand_qpos]
-        sigma_r = self.sigma_r0 + dsigma_r
-        sigma = scipy.linalg.lu_solve(self._synergy, self.Ks @ sigma_r - self.S.T @ self.Kq @ (self.qr0 - q))
-        tau = self.Kq @ (self.qr0 + self.S @ sigma - q)
-        qfrc[self.hand_dofs] += tau
-        w = self.w0 + dw
-        if self.wrench_frame == "world":
-            qfrc[self.object_dofs] += w
-        else:
-            self._object_frame_wrench(w, qfrc)
-        eta = self.Ks @ (sigma_r - sigma)
-        return {"fc": fc, "tau": tau, "eta": eta, "sigma": sigma, "q": q.copy(), "u": d.qpos[self.chain_qpos].copy()}
+        return fc
+
+    def _residual(self, qfrc: np.ndarray) -> np.ndarray:
+        """The static generalized-force residual on the hand and chain dofs."""
+        return qfrc[self.dofs]
+
+    def _final_state(self, dw, dsigma_r, state: dict) -> dict:
+        """The state a run reports (spring mode: the last one evaluated)."""
+        return state
 
     def world_forces(self, fc) -> tuple[np.ndarray, np.ndarray]:
         """(points, forces): the object's material points and the force part of each contact's
@@ -269,7 +289,7 @@ class SpringReplay:
             mujoco.mj_step1(m, d)
             qfrc[:] = 0.0
             state = self._state_forces(dw, dsigma_r, qfrc)
-            r = qfrc[self.dofs]
+            r = self._residual(qfrc)
             v = d.qvel[self.dofs]
             residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v)))
             if not (np.isfinite(residual) and np.isfinite(velocity)):
@@ -296,6 +316,7 @@ class SpringReplay:
                 progress(f"settling: t = {d.time:.3g} s of at most {self.max_time:.3g} s, "
                          f"velocity x time constant {ev:.1e} (tolerance {tol:.1e})")
                 last_report = now
+        state = self._final_state(dw, dsigma_r, state)
         if on_frame is not None:
             on_frame(d.time, self, state)
         outputs = {
@@ -308,5 +329,5 @@ class SpringReplay:
         }
         wall = _time.perf_counter() - start
         if not np.isfinite(ex):
-            ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, qfrc[self.dofs]))))
+            ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, self._residual(qfrc)))))
         return Replay(outputs, Settle(settled, float(d.time), steps, residual, velocity, ex, ev, tol, wall))

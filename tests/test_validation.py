@@ -126,3 +126,27 @@ def test_validate_cli_errors(capsys):
     assert "is empty (dim 0)" in capsys.readouterr().err
     assert main(["validate", spec, "--amplitudes", "0,-1"]) == 2
     assert "amplitudes must be positive" in capsys.readouterr().err
+
+
+def test_contacts_mode_calibrates_normal_stiffness_and_says_what_it_cannot_represent():
+    from graspkit.contactsim import ContactReplay
+
+    grasp = load_grasp(SCENES / "pinch.toml", progress=lambda s: None)
+    replay = ContactReplay(grasp)
+    # the calibration K = k_n (1 - d) A and the margin fc0_n / k_n carry the preload
+    assert replay.reference_residual() < 1e-4 * float(np.max(np.abs(grasp.fc)))
+    v = validate(grasp, mode="contacts", replay=replay, cases=[("squeeze", np.zeros(6), np.ones(2))],
+                 amplitudes=(1e-2, 1e-3))
+    assert v.mode == "contacts"
+    assert any("no tangential spring" in n and "creeps" in n for n in v.notes)
+    # squeezing along the normals: MuJoCo's contacts agree with eq. (18)
+    assert max(v.cases[0].relative_error["fc"]) < 1e-3
+    assert max(v.cases[0].relative_error["q"]) < 1e-3
+
+
+def test_validate_cli_contacts_mode_json(capsys):
+    code = main(["validate", str(SCENES / "pinch.toml"), "--mode", "contacts", "--dsigma-r", "1,1",
+                 "--amplitudes", "0.01,0.001", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["mode"] == "contacts" and doc["notes"] and len(doc["cases"]) == 1
+    assert code in (0, 1)  # 1: a run kept creeping past its window (reported, not hidden)
