@@ -179,6 +179,14 @@ class ValidationRecording:
         recorder.log_points(points)
         recorder.log_contacts("preload", points, forces, PRELOAD)
         recorder.text(f"grasp {grasp.spec.path}: {len(grasp.contacts)} contacts, joints {', '.join(grasp.joints)}")
+        recorder.text(
+            f"settings: mode {'contacts' if hasattr(replay, 'window') else 'springs'}, conventions "
+            f"jacobian={grasp.spec.conventions.jacobian} wrench={grasp.spec.conventions.wrench}, tolerance "
+            f"{replay.tolerance:g}, time step {replay.model.opt.timestep:g} s, slowest/fastest mode "
+            f"{replay.omega_min:.3g}/{replay.omega_max:.3g} rad/s, reference residual {replay.reference_residual():.2e}"
+        )
+        for note in grasp.notes + tuple(getattr(replay, "notes", ())):
+            recorder.text(f"note: {note}")
 
     def start_case(self, label: str, amplitude: float, dw, dsigma_r, pred: dict) -> None:
         self.rec.time_offset += self._last + (self.frame_every or 0.0)

@@ -61,6 +61,7 @@ def test_validation_recording_holds_scene_forces_and_errors(validation_rrd):
     assert "/error/input/fc" in entities
     log = text_log(validation_rrd)
     assert "case input at amplitude 0.002" in log and "validation by simulation" in log
+    assert "settings: mode springs" in log and "reference residual" in log
 
 
 def test_recording_refuses_to_overwrite(validation_rrd, capsys):
@@ -132,3 +133,29 @@ def test_web_viewer_serves_on_localhost(validation_rrd):
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=10)
+
+
+def test_mesh_geoms_become_meshes(tmp_path):
+    """A mesh geom (an STL written with trimesh) is logged with its own vertices and faces."""
+    import mujoco
+    import rerun.chunk
+    import trimesh
+
+    from graspkit.recording import Recorder, geom_mesh
+
+    trimesh.creation.icosahedron().apply_scale(0.05).export(tmp_path / "gem.stl")
+    xml = f"""<mujoco><asset><mesh name="gem" file="{tmp_path / 'gem.stl'}"/></asset><worldbody>
+      <body name="b"><freejoint/><geom name="g" type="mesh" mesh="gem"/></body>
+      <geom name="floor" type="plane" size="1 1 0.1"/></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    mesh = geom_mesh(m, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "g"))
+    assert len(mesh.faces) == 20 and len(mesh.vertices) == 12
+    rec = Recorder(tmp_path / "m.rrd")
+    rec.log_scene(m)
+    rec.close()
+    rows = {}
+    for chunk in rerun.chunk.RrdReader(tmp_path / "m.rrd").stream():
+        batch = chunk.to_record_batch()
+        if "Mesh3D:triangle_indices" in batch.schema.names:
+            rows[chunk.entity_path] = len(batch.column("Mesh3D:triangle_indices").to_pylist()[0])
+    assert rows["/world/b/g"] == 20 and "/world/floor" in rows
