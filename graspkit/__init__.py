@@ -2,16 +2,19 @@
 
 The pipeline, one module a stage:
 
-- :mod:`graspkit.model`          the matrix-level grasp model (G, J, S, stiffnesses, preload terms)
-- :mod:`graspkit.fgm`            the Fundamental Grasp Matrix of eq. (14)
-- :mod:`graspkit.canonical`      its canonical form (eqs. 16-21) and the named properties
-- :mod:`graspkit.gerome`         GEROME-B (Sec. 3.3, Algorithm 1)
-- :mod:`graspkit.decomposition`  the solution-space decomposition of Sec. 4
-- :mod:`graspkit.matrixfile`     reading and writing ``.npz`` / ``.mat`` matrix files
-- :mod:`graspkit.analysis`       one call for the whole analysis, and its report
-- :mod:`graspkit.cli`            the ``graspkit`` command
+- model loading   :mod:`graspkit.spec` (TOML grasp specs), :mod:`graspkit.scene` (MJCF, reference,
+                  virtual chain, contacts), :mod:`graspkit.matrixfile` (``.npz`` / ``.mat``)
+- extraction      :mod:`graspkit.contacts` (contact models and frames), :mod:`graspkit.extraction`
+                  (G, J, Q_j, U_j, U_g), :mod:`graspkit.grasp` (spec -> grasp model)
+- FGM             :mod:`graspkit.model`, :mod:`graspkit.stiffness`, :mod:`graspkit.fgm` (eq. 14)
+- canonical form  :mod:`graspkit.canonical` (eqs. 16-21), :mod:`graspkit.gerome` (Algorithm 1)
+- decomposition   :mod:`graspkit.linalg`, :mod:`graspkit.decomposition` (Sec. 4)
+- simulation      :mod:`graspkit.simulation` (spring mode), :mod:`graspkit.contactsim` (contacts
+                  mode), :mod:`graspkit.validation` (against eq. 18)
+- recording       :mod:`graspkit.recording` (Rerun), :mod:`graspkit.render` (PNG)
+- reporting, CLI  :mod:`graspkit.analysis`, :mod:`graspkit.reference`, :mod:`graspkit.cli`
 
-Nothing here imports MuJoCo or Rerun; the algebra works on matrices alone.
+``import graspkit`` loads the algebra only: nothing here imports MuJoCo or Rerun.
 """
 
 from .canonical import CanonicalForm, canonical_form

@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 
 from .grasp import Grasp
+from .scene import pair_wrench
 from .simulation import Replay, Settle, SimulationError, SpringReplay
 
 __all__ = ["ContactReplay", "LIMITATIONS"]
@@ -172,22 +173,12 @@ class ContactReplay(SpringReplay):
         MuJoCo applies them itself; nothing is added to ``qfrc``."""
         m, d = self.model, self.data
         scene = self.grasp.scene
-        out, f6 = [], np.zeros(6)
+        out = []
         for c, mc in zip(scene.contacts, self.contacts):
             Ro = d.xmat[mc.object_body].reshape(3, 3)
             Rc = Ro @ self.R_ref[mc.object_body].T @ mc.frame
             p_o = d.xpos[mc.object_body] + Ro @ mc.r_object
-            F, M = np.zeros(3), np.zeros(3)
-            for k in range(d.ncon):
-                con = d.contact[k]
-                if {int(con.geom1), int(con.geom2)} != {c.hand_geom, c.object_geom} or con.efc_address < 0:
-                    continue
-                mujoco.mj_contactForce(m, d, k, f6)
-                axes = np.array(con.frame).reshape(3, 3)
-                sign = 1.0 if con.geom2 == c.object_geom else -1.0  # frame^T f acts on geom2
-                Fk = sign * axes.T @ f6[:3]
-                F += Fk
-                M += sign * axes.T @ f6[3:] + np.cross(np.array(con.pos) - p_o, Fk)
+            F, M = pair_wrench(m, d, c.hand_geom, c.object_geom, p_o)
             out.append(mc.B @ np.concatenate([Rc.T @ F, Rc.T @ M]))
         return np.concatenate(out)
 

@@ -20,7 +20,7 @@ from .contacts import ContactInfo, contact_frame
 from .errors import InputError, SpecError
 from .extraction import Extraction, Kinematics, MaterialContact, extract, material_contacts
 from .model import GraspModel
-from .scene import Scene, load_scene
+from .scene import Scene, load_scene, pair_wrench
 from .spec import GraspSpec, load_spec
 
 __all__ = ["Grasp", "load_grasp"]
@@ -181,19 +181,9 @@ def _preload(spec, scene, frames, material, notes) -> list[np.ndarray]:
             out.append(np.asarray(v, dtype=float))
         return out
     m, d = scene.source_model, scene.source_data
-    f6 = np.zeros(6)
     out = []
     for c, frame, mc in zip(scene.contacts, frames, material):
-        F, M = np.zeros(3), np.zeros(3)
-        for k, con in enumerate(d.contact[: d.ncon]):
-            if {int(con.geom1), int(con.geom2)} != {c.hand_geom, c.object_geom}:
-                continue
-            mujoco.mj_contactForce(m, d, k, f6)
-            axes = np.array(con.frame).reshape(3, 3)
-            sign = 1.0 if con.geom2 == c.object_geom else -1.0  # frame^T f acts on geom2
-            Fk = sign * axes.T @ f6[:3]
-            F += Fk
-            M += sign * axes.T @ f6[3:] + np.cross(np.array(con.pos) - c.point, Fk)
+        F, M = pair_wrench(m, d, c.hand_geom, c.object_geom, c.point)
         out.append(mc.B @ np.concatenate([frame.T @ F, frame.T @ M]))
     notes.append("preload: measured with mj_contactForce at the reference")
     return out

@@ -28,7 +28,7 @@ import numpy as np
 from .errors import SceneError
 from .spec import GraspSpec
 
-__all__ = ["DetectedContact", "Scene", "load_scene", "CHAIN_AXES"]
+__all__ = ["DetectedContact", "Scene", "load_scene", "pair_wrench", "CHAIN_AXES"]
 
 _OBJ = mujoco.mjtObj
 CHAIN_AXES = {
@@ -54,6 +54,23 @@ class DetectedContact:
 
 def _name(m, kind, i, fallback: str) -> str:
     return mujoco.mj_id2name(m, kind, i) or f"{fallback}{i}"
+
+
+def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom: int, point) -> tuple[np.ndarray, np.ndarray]:
+    """(F, M): the world force on the object from every MuJoCo contact between the two geoms,
+    and its moment about ``point`` (``mj_contactForce``; frame^T f acts on geom2)."""
+    F, M, f6 = np.zeros(3), np.zeros(3), np.zeros(6)
+    for k in range(d.ncon):
+        con = d.contact[k]
+        if {int(con.geom1), int(con.geom2)} != {hand_geom, object_geom} or con.efc_address < 0:
+            continue
+        mujoco.mj_contactForce(m, d, k, f6)
+        axes = np.array(con.frame).reshape(3, 3)
+        sign = 1.0 if con.geom2 == object_geom else -1.0
+        Fk = sign * axes.T @ f6[:3]
+        F += Fk
+        M += sign * axes.T @ f6[3:] + np.cross(np.array(con.pos) - point, Fk)
+    return F, M
 
 
 def compile_mjcf(path: Path) -> mujoco.MjModel:
