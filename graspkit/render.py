@@ -57,23 +57,25 @@ def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     points = np.array([c.point for c in grasp.contacts])
-    cam.lookat[:] = points.mean(axis=0)
-    span = float(np.max(np.ptp(np.vstack([points, d.xpos[1:]]), axis=0)))
-    cam.distance = 1.6 * max(span, 1e-3)
-    if grasp.spec.planar:
-        cam.azimuth, cam.elevation = 90.0, -90.0
-    else:
-        cam.azimuth, cam.elevation = 135.0, -30.0
-    renderer.update_scene(d, camera=cam)
+    moving = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0]
+    cloud = np.vstack([points, d.xpos[1:], d.geom_xpos[moving]])
+    span = float(np.max(np.ptp(cloud, axis=0)))
     fmax = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
     scale = 0.25 * span / fmax
+    forces = [c.frame @ (c.B.T @ np.asarray(info.preload))[:3] for c, info in zip(grasp.material, grasp.contacts)]
+    cloud = np.vstack([cloud, points - scale * np.array(forces)])  # the arrow tails stay in view
+    cam.lookat[:] = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
+    view = float(np.max(np.ptp(cloud, axis=0)))
+    if grasp.spec.planar:  # a top view of the XY plane
+        cam.azimuth, cam.elevation, cam.distance = 90.0, -90.0, 1.6 * max(view, 1e-3)
+    else:
+        cam.azimuth, cam.elevation, cam.distance = 135.0, -25.0, 2.6 * max(view, 1e-3)
+    renderer.update_scene(d, camera=cam)
     axis = 0.12 * span
     width_ = 0.01 * span
-    for c, info in zip(grasp.material, grasp.contacts):
-        p = np.asarray(info.point)
+    for c, p, F in zip(grasp.material, points, forces):
         for k, rgba in enumerate(((1, 0.1, 0.1, 1), (0.1, 0.8, 0.1, 1), (0.1, 0.3, 1, 1))):
             _arrow(renderer.scene, p, p + axis * c.frame[:, k], 0.5 * width_, rgba)
-        F = c.frame @ (c.B.T @ np.asarray(info.preload))[:3]
         _arrow(renderer.scene, p - scale * F, p, width_, (1, 0.55, 0, 1))
     image = renderer.render()
     renderer.close()

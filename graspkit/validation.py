@@ -10,8 +10,8 @@ A prediction is negligible when it is below 1e-6 of what that variable reaches f
 unit input (the norm of its rows of the canonical form, times the amplitude): then the relative
 error is None, and the absolute error (the simulated deviation itself) still has an order, so
 that e.g. replaying a kinematic grasp displacement shows dfc = O(a^2). Errors below
-``precision`` times max(||pred||, reach) are the replay's resolution and stay out of the order
-fit; a variable whose errors are all below it gets order None ("linear to the replay's
+``precision`` times ||pred|| (times the reach, for a negligible prediction) are the replay's
+resolution and stay out of the order fit; a variable whose errors are all below it gets order None ("linear to the replay's
 precision").
 
 Amplitude units: dsigma_r in the synergy's own units [rad]; dw in units of the grasp's force
@@ -194,7 +194,7 @@ def validate(
             absolute[v] = errs
             negligible = min(n / a for n, a in zip(norms, amplitudes)) <= NEGLIGIBLE * reach
             rel[v] = None if negligible else [e / n for e, n in zip(errs, norms)]
-            floor = [precision * max(n, reach * a) for n, a in zip(norms, amplitudes)]
+            floor = [precision * (reach * a if negligible else n) for n, a in zip(norms, amplitudes)]
             resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
         results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,

@@ -1,5 +1,6 @@
-"""Every bundled scene compiles and steps without a MuJoCo warning, and every spec analyzes
-with a full-row-rank FGM and an invertible Phi_d (the way Menagerie steps every scene)."""
+"""Every bundled scene compiles and steps without a MuJoCo warning, every spec analyzes with a
+full-row-rank FGM and an invertible Phi_d, and its default spring-mode validation converges with
+order >= 1.9 (the way Menagerie steps every scene)."""
 
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import pytest
 
 from graspkit import analysis
 from graspkit.grasp import load_grasp
+from graspkit.validation import validate
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 SCENES = sorted(MODELS.glob("*.xml"))
@@ -38,3 +40,12 @@ def test_spec_analyzes_with_full_row_rank(path):
     assert result.decomposition.rank == result.fgm.shape[0]
     assert result.canonical.residual < 1e-10
     assert result.decomposition.solution_space_dim == grasp.model.sizes["w"] + grasp.model.sizes["sigma"]
+
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+def test_spec_validates_by_simulation(path):
+    grasp = load_grasp(path, progress=lambda s: None)
+    result = validate(grasp, amplitudes=(1e-2, 3e-3, 1e-3))
+    assert result.all_settled and result.reference_residual < 1e-9 * max(1.0, float(abs(grasp.fc).max()))
+    orders = [o for c in result.cases for o in c.order.values() if o is not None]
+    assert orders and min(orders) >= 1.9
