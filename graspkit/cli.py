@@ -62,6 +62,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--exact", action="store_true", help="exact rational RREF (sympy; small problems)")
     a.add_argument("--method", choices=("lu", "gerome-b"), default="lu", help="how the canonical form is computed")
     a.add_argument("--matrices", action="store_true", help="add G, J, Qj, Uj, Ug and the stiffnesses to --json (specs)")
+    a.add_argument("--names", choices=("graspkit", "syngrasp"), default="graspkit",
+                   help="array names of a matrix file: graspkit's, or SynGrasp's (Ks = contact, Kz = synergy stiffness)")
     e = sub.add_parser(
         "extract",
         help="extract a spec's grasp model to a matrix file",
@@ -146,7 +148,8 @@ def cmd_analyze(args) -> int:
 
         if args.matrices:
             raise InputError("--matrices is for specs (.toml); a matrix file already holds the matrices")
-        model = load_matrix_file(args.file, warn=lambda m: print(f"graspkit: warning: {m}", file=sys.stderr))
+        model = load_matrix_file(args.file, names=args.names,
+                                 warn=lambda m: print(f"graspkit: warning: {m}", file=sys.stderr))
         result = analyze(model, values=values, **options)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.report())
     return 0

@@ -6,6 +6,13 @@ per-contact stiffness blocks; default one block). Stiffnesses may be stored as a
 vector (diagonal, or one value per contact), a (ncontacts, c_i, c_i) stack or a full matrix.
 ``.npz`` files are read with ``allow_pickle=False``: an array of Python objects is refused,
 never unpickled.
+
+``names="syngrasp"`` reads the names the SynGrasp MATLAB toolbox uses (its ``hand`` and
+``object`` fields): ``G, J, S, Kq`` as they are, ``Ks`` (its contact stiffness) as K_c, ``Kz``
+(its synergy stiffness) as K_sigma, and its geometric terms ``Kjq, Kju, Ksz`` as Q_j, U_j,
+Sigma (same signs: SynGrasp's joint stiffness U_q = J^T P_q + K_jq + K_ju V_q is eq. (8)
+solved with eq. (2) at U_g = 0). SynGrasp has no U_g; with zero preload the FGM is exactly
+SynGrasp's quasi-static model, so graspkit's response to dsigma_r equals SGquasistatic's.
 """
 
 from __future__ import annotations
@@ -18,12 +25,18 @@ import numpy as np
 from .errors import InputError, MatrixFileError
 from .model import GraspModel
 
-__all__ = ["REQUIRED", "OPTIONAL", "SUFFIXES", "read_arrays", "load_matrix_file", "save_matrix_file"]
+__all__ = ["REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
 
 REQUIRED = ("G", "J", "Kc", "Kq", "Ks")
 OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes")
 SUFFIXES = (".npz", ".mat")
 _STIFFNESS = ("Kc", "Kq", "Ks")
+#: file name -> graspkit name, per naming convention
+NAME_SETS = {
+    "graspkit": {n: n for n in REQUIRED + OPTIONAL},
+    "syngrasp": {"G": "G", "J": "J", "S": "S", "Ks": "Kc", "Kq": "Kq", "Kz": "Ks", "Kjq": "Qj", "Kju": "Uj",
+                 "Ksz": "Sigma", "contact_sizes": "contact_sizes"},
+}
 
 
 def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
@@ -79,19 +92,27 @@ def _stiffness_value(array: np.ndarray):
     return array
 
 
-def load_matrix_file(path: str | Path, *, warn=None) -> GraspModel:
-    """Read a grasp model from a matrix file. ``warn(message)`` receives notes on ignored arrays."""
+def load_matrix_file(path: str | Path, *, names: str = "graspkit", warn=None) -> GraspModel:
+    """Read a grasp model from a matrix file whose arrays follow the naming convention ``names``
+    (see :data:`NAME_SETS`). ``warn(message)`` receives notes on ignored arrays."""
     path = Path(path)
-    arrays = read_arrays(path)
-    missing = [n for n in REQUIRED if n not in arrays]
+    if names not in NAME_SETS:
+        raise MatrixFileError(f"names {names!r} is unknown; expected one of {', '.join(NAME_SETS)}")
+    mapping = NAME_SETS[names]
+    raw = read_arrays(path)
+    inverse = {ours: theirs for theirs, ours in mapping.items()}
+    arrays = {mapping[k]: v for k, v in raw.items() if k in mapping}
+    missing = [inverse[n] for n in REQUIRED if n not in arrays]
     if missing:
+        optional = [inverse[n] for n in OPTIONAL if n in inverse]
         raise MatrixFileError(
-            f"{path}: missing array(s) {', '.join(missing)}; a matrix file holds {', '.join(REQUIRED)} "
-            f"and optionally {', '.join(OPTIONAL)} (found: {', '.join(sorted(arrays)) or 'none'})"
+            f"{path}: missing array(s) {', '.join(missing)}; a matrix file ({names} names) holds "
+            f"{', '.join(inverse[n] for n in REQUIRED)} and optionally {', '.join(optional)} "
+            f"(found: {', '.join(sorted(raw)) or 'none'})"
         )
-    ignored = sorted(set(arrays) - set(REQUIRED) - set(OPTIONAL))
+    ignored = sorted(set(raw) - set(mapping))
     if ignored and warn is not None:
-        warn(f"{path}: ignored array(s) {', '.join(ignored)} (known: {', '.join(REQUIRED + OPTIONAL)})")
+        warn(f"{path}: ignored array(s) {', '.join(ignored)} (known {names} names: {', '.join(mapping)})")
     kwargs = {}
     for name in REQUIRED + OPTIONAL:
         if name not in arrays:
