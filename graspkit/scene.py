@@ -17,6 +17,7 @@ margin (touching geoms count); afterwards only kinematics is ever evaluated.
 
 from __future__ import annotations
 
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -73,11 +74,48 @@ def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom
     return F, M
 
 
+PKG = re.compile(r"pkg://([A-Za-z_][A-Za-z0-9_]*)/")
+
+
+def _package_root(name: str, path: Path) -> str:
+    import importlib.util
+
+    found = importlib.util.find_spec(name)
+    if found is None or not found.submodule_search_locations:
+        raise SceneError(
+            f"{path}: the scene uses files of the Python package {name!r}, which is not installed "
+            f"(pip install {name.replace('_', '-')}, or graspkit's extra for it)"
+        )
+    return str(Path(list(found.submodule_search_locations)[0]))
+
+
+def mjcf_text(path: Path) -> str | None:
+    """The MJCF with ``pkg://NAME/...`` paths expanded to the installed package's files, or None
+    when it uses none. ``pkg://`` makes a scene that includes a package's assets portable."""
+    text = path.read_text()
+    if "pkg://" not in text:
+        return None
+    return PKG.sub(lambda mo: _package_root(mo.group(1), path) + "/", text)
+
+
+def load_mjspec(path: Path) -> mujoco.MjSpec:
+    """An MjSpec of the MJCF at ``path`` (``pkg://`` paths expanded)."""
+    text = mjcf_text(path)
+    if text is None:
+        return mujoco.MjSpec.from_file(str(path))
+    spec = mujoco.MjSpec.from_string(text)
+    spec.modelfiledir = str(path.parent)
+    return spec
+
+
 def compile_mjcf(path: Path) -> mujoco.MjModel:
     if not path.is_file():
         raise SceneError(f"{path}: no such MJCF file")
     try:
-        return mujoco.MjModel.from_xml_path(str(path))
+        text = mjcf_text(path)
+        if text is None:
+            return mujoco.MjModel.from_xml_path(str(path))
+        return load_mjspec(path).compile()
     except ValueError as exc:
         raise SceneError(f"{path}: MuJoCo could not compile it: {str(exc).strip()}") from None
 
@@ -248,7 +286,7 @@ def _reach_reference(spec, m, d, notes, progress) -> None:
 
 
 def _analysis_model(spec, m, d, obj) -> tuple[mujoco.MjModel, list[int], mujoco.MjSpec]:
-    s = mujoco.MjSpec.from_file(str(spec.mjcf))
+    s = load_mjspec(spec.mjcf)
     body = s.body(spec.object)
     for joint in list(body.joints):
         s.delete(joint)

@@ -16,7 +16,8 @@ with every force of the paper's model applied by graspkit at each step and nothi
 
 q_r0 and sigma_r0 pre-load the joint and synergy springs so that the reference is an exact
 static equilibrium (:meth:`SpringReplay.reference_residual` reports the residual). Gravity,
-MuJoCo's contacts, actuators and passive joint stiffness are off: w0 stands for every external
+MuJoCo's contacts, actuators, joint and tendon limits, equality constraints, friction loss and
+passive springs and dampers are off (the FGM models none of them): w0 stands for every external
 load of the reference. Damping (modal, critical, from the tangent stiffness of eq. 14) only
 shapes the path to the new equilibrium. A run stops when the equilibrium is resolved in
 displacement: both the displacement the static residual force r still implies, |K_t^-1 r|, and
@@ -94,7 +95,12 @@ class SpringReplay:
         scene, gm = grasp.scene, grasp.model
         m = self._build_model(grasp)
         m.opt.gravity[:] = 0.0
-        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+        # the FGM models none of MuJoCo's actuators, limits, equality constraints, friction loss or
+        # passive springs and dampers (graspkit applies its own springs and damping)
+        bits = mujoco.mjtDisableBit
+        for bit in ("mjDSBL_ACTUATION", "mjDSBL_LIMIT", "mjDSBL_EQUALITY", "mjDSBL_FRICTIONLOSS", "mjDSBL_SPRING",
+                    "mjDSBL_DAMPER"):
+            m.opt.disableflags |= int(getattr(bits, bit))
         m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
         m.jnt_stiffness[:] = 0.0
         m.dof_damping[:] = 0.0

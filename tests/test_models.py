@@ -17,13 +17,27 @@ SCENES = sorted(MODELS.glob("*.xml"))
 SPECS = sorted(MODELS.glob("*.toml"))
 
 
+def needs(path: Path) -> None:
+    """Skip, with the reason, when a scene includes files of a package that is not installed."""
+    import importlib.util
+    import re
+
+    xml = path if path.suffix == ".xml" else MODELS / re.search(r'mjcf = "([^"]+)"', path.read_text()).group(1)
+    for package in set(re.findall(r"pkg://([A-Za-z_0-9]+)/", xml.read_text())):
+        if importlib.util.find_spec(package) is None:
+            pytest.skip(f"{xml.name} needs the package {package} (pip install graspkit[hands])")
+
+
 def test_there_are_models():
     assert SCENES and SPECS
 
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.name for p in SCENES])
 def test_scene_compiles_and_steps_without_warnings(path):
-    m = mujoco.MjModel.from_xml_path(str(path))
+    from graspkit.scene import compile_mjcf
+
+    needs(path)
+    m = compile_mjcf(path)
     d = mujoco.MjData(m)
     for k in range(m.nkey):
         mujoco.mj_resetDataKeyframe(m, d, k)
@@ -35,7 +49,8 @@ def test_scene_compiles_and_steps_without_warnings(path):
 
 @pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
 def test_spec_analyzes_with_full_row_rank(path):
-    grasp = load_grasp(path)
+    needs(path)
+    grasp = load_grasp(path, progress=lambda s: None)
     result = analysis.analyze(grasp.model, inputs=grasp.spec.inputs.inputs)
     assert result.decomposition.rank == result.fgm.shape[0]
     assert result.canonical.residual < 1e-10
@@ -44,6 +59,7 @@ def test_spec_analyzes_with_full_row_rank(path):
 
 @pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
 def test_spec_validates_by_simulation(path):
+    needs(path)
     grasp = load_grasp(path, progress=lambda s: None)
     result = validate(grasp, amplitudes=(1e-2, 3e-3, 1e-3))
     assert result.all_settled and result.reference_residual < 1e-9 * max(1.0, float(abs(grasp.fc).max()))

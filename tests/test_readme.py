@@ -25,6 +25,6 @@ def test_readme_python_example_runs(capsys):
 def test_readme_names_the_commands_ci_runs():
     readme = (ROOT / "README.md").read_text()
     ci = (ROOT / ".ci" / "run").read_text()
-    test_command = 'pip install -e ".[test]" && python -m pytest -q'
+    test_command = 'pip install -e ".[test,hands]" && python -m pytest -q'
     assert test_command in readme and test_command in ci
     assert "pip install -e . && graspkit analyze models/seed_power_grasp_synergy.toml" in readme

@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Speed of graspkit's analysis against a floor measured in the same run.
+
+    python scripts/bench.py [--json] [--repeat N]
+
+For each bundled grasp (the paper's example, the tripod hand and, when gymnasium-robotics is
+installed, the Shadow hand):
+
+- floor_s: what the central-difference extraction needs from MuJoCo, timed bare: the position
+  passes (mj_integratePos, mj_kinematics, mj_comPos) and the mj_jac calls at every contact's two
+  material points, for the reference and +-h on every hand and object dof (twice, with step
+  halving), plus one LU factorization of Phi_d;
+- graspkit_s: graspkit's full analysis: extraction with the derivative terms, the FGM, its
+  canonical form and the solution-space decomposition (scene loading and settling excluded);
+- ratio = graspkit_s / floor_s. Times are the minimum over ``--repeat`` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from graspkit import assemble_fgm, canonical_form, decompose
+from graspkit.canonical import split_columns
+from graspkit.extraction import Kinematics, extract
+from graspkit.grasp import load_grasp
+from graspkit.model import GraspModel
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = {
+    "seed_power_grasp_synergy": ROOT / "models" / "seed_power_grasp_synergy.toml",
+    "tripod_hand": ROOT / "models" / "tripod_hand.toml",
+    "shadow_hand_grasp": ROOT / "models" / "shadow_hand_grasp.toml",
+}
+
+
+def best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def floor(grasp, repeat: int) -> float:
+    scene = grasp.scene
+    m = scene.model
+    d = mujoco.MjData(m)
+    contacts = grasp.material
+    dofs = np.concatenate([scene.hand_dofs, scene.object_dofs])
+    halving = 2 if grasp.spec.extraction.error_estimate else 1
+    jacp, jacr, qvel = np.zeros((3, m.nv)), np.zeros((3, m.nv)), np.zeros(m.nv)
+    points = [np.zeros(3) for _ in contacts]
+    fgm = assemble_fgm(grasp.model)
+    dependent, _ = split_columns(fgm, ("w", "sigma_r"))
+    phi_d = fgm.columns(dependent.names)
+
+    def run():
+        for _ in range(1 + 2 * dofs.size * halving):
+            d.qpos[:] = scene.qpos_ref
+            mujoco.mj_integratePos(m, d.qpos, qvel, 1.0)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            for c, p in zip(contacts, points):
+                mujoco.mj_jac(m, d, jacp, jacr, p, c.hand_body)
+                mujoco.mj_jac(m, d, jacp, jacr, p, c.object_body)
+        scipy.linalg.lu_factor(phi_d)
+
+    return best(run, repeat)
+
+
+def analysis(grasp, repeat: int) -> float:
+    scene, spec, gm = grasp.scene, grasp.spec, grasp.model
+    kin = Kinematics(scene.model, scene.qpos_ref, scene.hand_dofs, scene.object_dofs)
+
+    def run():
+        ex = extract(kin, list(grasp.material), grasp.fc, step=spec.extraction.step,
+                     error_estimate=spec.extraction.error_estimate, point=spec.conventions.jacobian,
+                     wrench=spec.conventions.wrench)
+        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, S=gm.S, Kc=gm.Kc, Kq=gm.Kq, Ks=gm.Ks,
+                           contact_sizes=gm.contact_sizes)
+        fgm = assemble_fgm(model)
+        canonical_form(fgm)
+        decompose(fgm)
+
+    return best(run, repeat)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--repeat", type=int, default=20)
+    args = parser.parse_args()
+    results = {}
+    for name, spec in CASES.items():
+        if "shadow" in name and importlib.util.find_spec("gymnasium_robotics") is None:
+            print(f"bench: skipping {name}: gymnasium-robotics is not installed (pip install graspkit[hands])",
+                  file=sys.stderr)
+            continue
+        grasp = load_grasp(spec, progress=lambda s: None)
+        f, g = floor(grasp, args.repeat), analysis(grasp, args.repeat)
+        sz = grasp.model.sizes
+        results[name] = {"floor_s": f, "graspkit_s": g, "ratio": g / f, "joints": sz["q"], "contacts": len(grasp.contacts),
+                         "fc": sz["fc"], "fgm": list(assemble_fgm(grasp.model).shape)}
+        if not args.json:
+            print(f"{name:28s} floor {f * 1e3:8.3f} ms   graspkit {g * 1e3:8.3f} ms   ratio {g / f:6.2f}   "
+                  f"({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {results[name]['fgm']})")
+    if args.json:
+        print(json.dumps({"cases": results}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
