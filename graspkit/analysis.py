@@ -92,11 +92,9 @@ class Analysis:
         rank_note = "full row rank" if dec.rank == r else f"RANK DEFICIENT by {r - dec.rank}"
         tol = dec.tolerances
         add(f"FGM (eq. 14): {r} x {c}, rank {dec.rank} ({rank_note})")
-        add(
-            f"  tolerances: rtol {tol['rtol']:.1e}, rank {tol['rank_tolerance']:.2e} on the equilibrated FGM"
-            f" (smallest kept singular value {_g(tol['sigma_min_kept'])}), RREF pivots {tol['rref_tolerance']:.2e}"
-            f" [{tol['method']}]"
-        )
+        rank_how = (f"rank {tol['rank_tolerance']:.2e} on the equilibrated FGM (smallest kept singular value "
+                    f"{_g(tol['sigma_min_kept'])})" if tol["nullspace"] == "SVD" else f"nullspace from the {tol['nullspace']}")
+        add(f"  tolerances: rtol {tol['rtol']:.1e}, {rank_how}, RREF pivots {tol['rref_tolerance']:.2e} [{tol['method']}]")
         add(f"solution space: dim {dec.solution_space_dim} (#w + #sigma = {sz['w'] + sz['sigma']})")
         add("subspaces (Sec. 4.1):")
         for name, s in dec.subspaces.items():
@@ -182,7 +180,7 @@ def analyze(
     fgm = assemble_fgm(model)
     solve = canonical_form if method == "lu" else gerome_b
     cf = solve(fgm, inputs=tuple(inputs))
-    dec = decompose(fgm, rtol=rtol, exact=exact)
+    dec = decompose(fgm, rtol=rtol, exact=exact, canonical=cf if cf.condition_number is not None else None)
     response = None
     vectors = {}
     if given:

@@ -8,6 +8,7 @@
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
+    graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
 
 FILE is a grasp spec (``.toml``, see :mod:`graspkit.spec`) or a matrix file (``.npz`` or
 ``.mat``, see :mod:`graspkit.matrixfile`).
@@ -112,6 +113,15 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--width", type=int, default=960)
     r.add_argument("--height", type=int, default=720)
     r.add_argument("--force", action="store_true", help="overwrite FILE.png if it exists")
+
+    b = sub.add_parser("batch", help="analyze many configurations of a spec in parallel",
+                       description="Analyze every configuration (rows of qpos in CONFIGS.npz) of a spec's scene in "
+                       "parallel over local processes; writes one row of results per configuration.")
+    b.add_argument("spec", metavar="SPEC.toml")
+    b.add_argument("configs", metavar="CONFIGS.npz", help="an .npz holding qpos (N x nq of the MJCF)")
+    b.add_argument("-o", "--output", required=True, metavar="RESULTS", help="results file (.npz or .parquet)")
+    b.add_argument("--workers", type=int, default=None, help="processes (default: the machine's cores)")
+    b.add_argument("--force", action="store_true", help="overwrite the results file if it exists")
     return parser
 
 
@@ -272,7 +282,22 @@ def cmd_render(args) -> int:
     return 0
 
 
-COMMANDS = {"extract": cmd_extract, "validate": cmd_validate, "animate": cmd_animate, "view": cmd_view, "render": cmd_render}
+def cmd_batch(args) -> int:
+    from pathlib import Path
+
+    from .batch import read_configs, run_batch, write_results
+
+    qpos = read_configs(args.configs)
+    if Path(args.output).exists() and not args.force:
+        raise InputError(f"{args.output} exists; refusing to overwrite it (pass --force)")
+    results, rate = run_batch(args.spec, qpos, workers=args.workers, progress=_progress)
+    write_results(args.output, results, force=args.force)
+    failed = sum(1 for r in results if r["error"])
+    _progress(f"wrote {args.output}: {len(results)} configurations ({failed} failed), {rate:.1f} grasps/s")
+    return 0
+
+
+COMMANDS = {"batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate, "animate": cmd_animate, "view": cmd_view, "render": cmd_render}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -15,14 +15,18 @@ The complement of the sum is read off the pivot columns of rref([sum bases | {Z=
 
 In floating point the FGM is first equilibrated (power-of-two row and column scaling, which
 keeps every nullity pattern), its nullspace taken by SVD with rank tolerance
-``rtol * sigma_max``, and RREF pivots below ``rtol * max|entry|`` count as zero. With
+``rtol * sigma_max``, and RREF pivots below ``rtol * max|entry|`` count as zero. Given its
+canonical form with Phi_d* well conditioned, the nullspace is read off it instead: with
+Phi_d* invertible the FGM has full row rank and Gamma = [-Phi_i; I] (dependent rows, then the
+inputs) is a basis, orthonormalized by QR in the equilibrated coordinates, which exploits the
+FGM's block structure and skips the SVD. With
 ``exact=True`` the FGM is rationalized and everything runs in exact rational arithmetic.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -157,6 +161,7 @@ class SolutionSpace:
     _work: object  # the basis the RREF method runs on (scaled float, or exact rational)
     _scale: np.ndarray  # column scaling: dphi = scale * (work coordinates)
     _backend: object
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)  # {Z = 0} bases by Z
 
     @property
     def dim(self) -> int:
@@ -184,10 +189,16 @@ class SolutionSpace:
         return be.set_rows_zero(be.cols(B1, range(rho, k)), idx)
 
     def zero_space(self, zero: Iterable[str]):
-        """Basis (in work coordinates) of {Z = 0}, one RREF per variable (recursive use)."""
-        B = self._work
-        for name in self._check_names(zero, "zero"):
-            B = self._restrict(B, (name,))
+        """Basis (in work coordinates) of {Z = 0}, one RREF per variable (recursive use); the
+        bases of the prefixes are kept, since the tasks of Sec. 4.1 share them."""
+        names = self._check_names(zero, "zero")
+        cache = self._cache
+        B, done = self._work, ()
+        for name in names:
+            done = done + (name,)
+            if done not in cache:
+                cache[done] = self._restrict(B, (name,))
+            B = cache[done]
         return B
 
     def subspace(self, name: str, *, zero: Iterable[str] = (), nonzero: Iterable[str] = ()) -> Subspace:
@@ -224,8 +235,17 @@ class SolutionSpace:
         return out
 
 
+#: the canonical form gives the nullspace when cond(Phi_d*) is below this
+CANONICAL_MAX_CONDITION = 1e8
+
+
 def solution_space(
-    fgm: FGM, *, rtol: float = DEFAULT_RTOL, exact: bool = False, max_denominator: int = 10**6
+    fgm: FGM,
+    *,
+    rtol: float = DEFAULT_RTOL,
+    exact: bool = False,
+    max_denominator: int = 10**6,
+    canonical=None,
 ) -> SolutionSpace:
     """The solution space of ``fgm`` (Sec. 4): float with relative tolerance ``rtol``, or exact.
 
@@ -247,7 +267,18 @@ def solution_space(
         method = "exact"
     else:
         r, c = equilibrate(fgm.matrix)
-        work, rank, cert = nullspace(r[:, None] * fgm.matrix * c[None, :], rtol=rtol)
+        cond = getattr(canonical, "condition_number", None)
+        if cond is not None and cond < CANONICAL_MAX_CONDITION:
+            gamma = np.zeros((n, canonical.independent.total))
+            gamma[fgm.cols.indices(canonical.dependent.names)] = -canonical.phi_i
+            gamma[fgm.cols.indices(canonical.independent.names)] = np.eye(canonical.independent.total)
+            work, _ = np.linalg.qr(gamma / c[:, None])
+            rank = fgm.shape[0]
+            cert = {"tolerance": 0.0, "sigma_max": None, "sigma_min_kept": None, "sigma_max_dropped": None,
+                    "nullspace": f"canonical form (cond(Phi_d*) {cond:.3g})"}
+        else:
+            work, rank, cert = nullspace(r[:, None] * fgm.matrix * c[None, :], rtol=rtol)
+            cert["nullspace"] = "SVD"
         backend = _Float(rtol)
         scale = c
         gamma = work * c[:, None]
@@ -282,6 +313,7 @@ class Decomposition:
             "rref_tolerance": float(self.space._backend.max_tolerance),
             "sigma_min_kept": self.space.certificate.get("sigma_min_kept"),
             "sigma_max_dropped": self.space.certificate.get("sigma_max_dropped"),
+            "nullspace": self.space.certificate.get("nullspace", "exact"),
             "method": self.space.method,
         }
 
@@ -299,9 +331,13 @@ def decompose(
     rtol: float = DEFAULT_RTOL,
     exact: bool = False,
     max_denominator: int = 10**6,
+    canonical=None,
 ) -> Decomposition:
-    """Solution space of ``fgm`` and the subspaces of ``tasks`` (default: :data:`TASKS`)."""
-    space = solution_space(fgm, rtol=rtol, exact=exact, max_denominator=max_denominator)
+    """Solution space of ``fgm`` and the subspaces of ``tasks`` (default: :data:`TASKS`).
+
+    ``canonical`` (the FGM's :class:`~graspkit.canonical.CanonicalForm`) lets the nullspace be
+    read off it instead of an SVD, when Phi_d* is well conditioned."""
+    space = solution_space(fgm, rtol=rtol, exact=exact, max_denominator=max_denominator, canonical=canonical)
     tasks = TASKS if tasks is None else tasks
     subs = {name: space.subspace(name, zero=t.zero, nonzero=t.nonzero) for name, t in tasks.items()}
     return Decomposition(space, subs)

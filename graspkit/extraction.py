@@ -17,7 +17,9 @@ Then, at constant fc (components constant in the object-attached frames),
 
 by central differences over (q, u): each hand or chain dof is moved by +-h with
 ``mj_integratePos``, and only ``mj_kinematics`` + ``mj_comPos`` are evaluated (contacts are never
-re-detected). With ``error_estimate`` the differences are repeated at h/2; the result is the
+re-detected). Inside the differences only J^T fc and G fc are needed: they are the generalized
+forces of fc applied at the material points, sum_i jac_i^T [F_i; M_i], computed for all contacts
+at once from the ``mj_jac`` of each contact's two points (:class:`_Batch`). With ``error_estimate`` the differences are repeated at h/2; the result is the
 Richardson extrapolation (4 D(h/2) - D(h)) / 3 and the reported error max |D(h/2) - D(h)| / 3,
 the estimated error of the plain difference at h/2 and a bound for the extrapolated value.
 Default steps: h = 1e-3 with the error estimate (the extrapolation is O(h^4)), 1e-5 without.
@@ -128,6 +130,51 @@ def jacobians(kin: Kinematics, contacts: list[MaterialContact], *, point: str = 
     return np.vstack(J_rows), np.vstack(Gt_rows)
 
 
+class _Batch:
+    """Per-contact arrays of a contact set, for the generalized forces of a constant fc."""
+
+    def __init__(self, kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray):
+        n, nv = len(contacts), kin.model.nv
+        self.hand = np.array([c.hand_body for c in contacts])
+        self.obj = np.array([c.object_body for c in contacts])
+        self.r_hand = np.array([c.r_hand for c in contacts])
+        self.r_obj = np.array([c.r_object for c in contacts])
+        self.frames = np.array([c.frame for c in contacts])
+        self.R_ref_T = np.array([kin.R_object_ref[c.object_body].T for c in contacts])
+        f6, start = [], 0
+        for c in contacts:  # fc in the frame axes as a 6-D wrench, per contact
+            f6.append(c.B.T @ fc[start : start + c.size])
+            start += c.size
+        f6 = np.array(f6).reshape(n, 2, 3).transpose(0, 2, 1)  # (n, 3, 2): force, moment in frame axes
+        self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
+        self.jac_h = np.zeros((n, 6, nv))  # rows: jacp, jacr (contiguous halves for mj_jac)
+        self.jac_o = np.zeros((n, 6, nv))
+        # the mj_jac calls, prepared once: (jacp view, jacr view, body) per point
+        self._calls_h = [(self.jac_h[i, :3], self.jac_h[i, 3:], int(self.hand[i])) for i in range(n)]
+        self._calls_o = [(self.jac_o[i, :3], self.jac_o[i, 3:], int(self.obj[i])) for i in range(n)]
+        self._jh = self.jac_h.reshape(n * 6, nv)
+        self._jo = self.jac_o.reshape(n * 6, nv)
+
+    def generalized(self, kin: Kinematics, point: str) -> tuple[np.ndarray, np.ndarray]:
+        """(J^T fc, G fc) at the current configuration of ``kin``."""
+        m, d = kin.model, kin.data
+        n = self.hand.size
+        Ro = d.xmat[self.obj].reshape(n, 3, 3)
+        p_obj = d.xpos[self.obj] + (Ro @ self.r_obj[..., None])[..., 0]
+        if point == "material":
+            p_hand = d.xpos[self.hand] + (d.xmat[self.hand].reshape(n, 3, 3) @ self.r_hand[..., None])[..., 0]
+        else:
+            p_hand = p_obj
+        jac = mujoco.mj_jac
+        for (jp, jr, b), p in zip(self._calls_h, p_hand):
+            jac(m, d, jp, jr, p, b)
+        for (jp, jr, b), p in zip(self._calls_o, p_obj):
+            jac(m, d, jp, jr, p, b)
+        # world force and moment of every contact: R_c(u) applied to its frame components
+        FM = (Ro @ self.f_ref).transpose(0, 2, 1).reshape(n * 6)
+        return (FM @ self._jh)[kin.hand_dofs], (FM @ self._jo)[kin.object_dofs]
+
+
 @dataclass(frozen=True)
 class Extraction:
     """Terms extracted at the reference, with the finite-difference certificate."""
@@ -171,19 +218,21 @@ def extract(
     kin.R_object_ref = {c.object_body: kin.data.xmat[c.object_body].reshape(3, 3).copy() for c in contacts}
     J, Gt = jacobians(kin, contacts, point=point)
 
+    batch = _Batch(kin, contacts, fc)
+
     def terms(scale: float):
         Qj = np.zeros((nq, nq))
         Uj = np.zeros((nq, nu))
         Ug = np.zeros((nu, nu))
+        e = np.zeros(nq + nu)
         for k in range(nq + nu):
             h = steps[k] * scale
             vals = []
             for sign in (1.0, -1.0):
-                e = np.zeros(nq + nu)
                 e[k] = sign * h
                 kin.move(e[:nq], e[nq:])
-                Jk, Gtk = jacobians(kin, contacts, point=point)
-                vals.append((Jk.T @ fc, Gtk.T @ fc))
+                vals.append(batch.generalized(kin, point))
+            e[k] = 0.0
             dtau = (vals[0][0] - vals[1][0]) / (2 * h)
             dw = (vals[0][1] - vals[1][1]) / (2 * h)
             if k < nq:

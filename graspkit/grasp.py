@@ -85,10 +85,13 @@ class Grasp:
         return doc
 
 
-def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] | None = None) -> Grasp:
-    """Extract the grasp model that ``spec`` (a :class:`GraspSpec` or a TOML path) describes."""
+def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] | None = None, qpos=None,
+               model=None) -> Grasp:
+    """Extract the grasp model that ``spec`` (a :class:`GraspSpec` or a TOML path) describes.
+
+    ``qpos`` replaces the spec's reference configuration (see :func:`graspkit.scene.load_scene`)."""
     spec = spec if isinstance(spec, GraspSpec) else load_spec(spec)
-    scene = load_scene(spec, progress=progress)
+    scene = load_scene(spec, progress=progress, qpos=qpos, model=model)
     m, d = scene.model, scene.data
     notes = list(scene.notes)
     models = _contact_models(spec, scene)

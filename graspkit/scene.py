@@ -170,9 +170,13 @@ class Scene:
         mujoco.mj_comPos(self.model, self.data)
 
 
-def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None) -> Scene:
-    """Compile the spec's MJCF, reach the reference, build the analysis model, detect contacts."""
-    m = compile_mjcf(spec.mjcf)
+def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None, qpos=None,
+               model: mujoco.MjModel | None = None) -> Scene:
+    """Compile the spec's MJCF, reach the reference, build the analysis model, detect contacts.
+
+    ``qpos`` (the MJCF's nq values) replaces the spec's reference configuration; ``model`` reuses
+    an MJCF already compiled (batches)."""
+    m = model if model is not None else compile_mjcf(spec.mjcf)
     bodies = [_name(m, _OBJ.mjOBJ_BODY, b, "body") for b in range(1, m.nbody)]
     obj = mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, spec.object)
     if obj <= 0:
@@ -190,7 +194,14 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
 
     d = mujoco.MjData(m)
     notes: list[str] = []
-    _reach_reference(spec, m, d, notes, progress)
+    if qpos is None:
+        _reach_reference(spec, m, d, notes, progress)
+    else:
+        qpos = np.asarray(qpos, dtype=float).ravel()
+        if qpos.size != m.nq or not np.all(np.isfinite(qpos)):
+            raise SceneError(f"{spec.path}: a configuration needs {m.nq} finite qpos values (the MJCF's nq); got {qpos.size}")
+        d.qpos[:] = qpos
+        notes.append("reference: given configuration")
     mujoco.mj_forward(m, d)
 
     am, chain, mjspec = _analysis_model(spec, m, d, obj)

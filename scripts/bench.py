@@ -12,7 +12,9 @@ installed, the Shadow hand):
   halving), plus one LU factorization of Phi_d;
 - graspkit_s: graspkit's full analysis: extraction with the derivative terms, the FGM, its
   canonical form and the solution-space decomposition (scene loading and settling excluded);
-- ratio = graspkit_s / floor_s. Times are the minimum over ``--repeat`` runs.
+- ratio = graspkit_s / floor_s. Times are the minimum over ``--repeat`` runs;
+- grasps_per_s: ``graspkit batch`` throughput on ``--batch`` small perturbations of the
+  reference (contacts re-detected for each), over all local cores.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import numpy as np
 import scipy.linalg
 
 from graspkit import assemble_fgm, canonical_form, decompose
+from graspkit.batch import run_batch
 from graspkit.canonical import split_columns
 from graspkit.extraction import Kinematics, extract
 from graspkit.grasp import load_grasp
@@ -89,8 +92,7 @@ def analysis(grasp, repeat: int) -> float:
         model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, S=gm.S, Kc=gm.Kc, Kq=gm.Kq, Ks=gm.Ks,
                            contact_sizes=gm.contact_sizes)
         fgm = assemble_fgm(model)
-        canonical_form(fgm)
-        decompose(fgm)
+        decompose(fgm, canonical=canonical_form(fgm))
 
     return best(run, repeat)
 
@@ -99,6 +101,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=20)
+    parser.add_argument("--batch", type=int, default=32, help="configurations for the batch throughput (0: skip)")
     args = parser.parse_args()
     results = {}
     for name, spec in CASES.items():
@@ -111,9 +114,18 @@ def main() -> int:
         sz = grasp.model.sizes
         results[name] = {"floor_s": f, "graspkit_s": g, "ratio": g / f, "joints": sz["q"], "contacts": len(grasp.contacts),
                          "fc": sz["fc"], "fgm": list(assemble_fgm(grasp.model).shape)}
+        rate = None
+        if args.batch:
+            rng = np.random.default_rng(0)
+            qpos = np.tile(grasp.scene.source_data.qpos, (args.batch, 1))
+            hand = grasp.scene.source_model.jnt_qposadr[[grasp.scene.source_model.joint(j).id for j in grasp.joints]]
+            qpos[:, hand] += rng.normal(scale=1e-4, size=(args.batch, hand.size))
+            _, rate = run_batch(spec, qpos)
+            results[name]["grasps_per_s"] = rate
         if not args.json:
             print(f"{name:28s} floor {f * 1e3:8.3f} ms   graspkit {g * 1e3:8.3f} ms   ratio {g / f:6.2f}   "
-                  f"({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {results[name]['fgm']})")
+                  + (f"batch {rate:7.1f} grasps/s   " if rate else "")
+                  + f"({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {results[name]['fgm']})")
     if args.json:
         print(json.dumps({"cases": results}, indent=1))
     return 0

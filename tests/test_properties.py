@@ -85,10 +85,11 @@ def test_solution_space_identities(params):
 
 
 @SETTINGS
-@given(hands)
-def test_rref_subspaces_match_svd(params):
-    _, fgm, _ = build(params)
-    dec = decompose(fgm)
+@given(hands, st.booleans())
+def test_rref_subspaces_match_svd(params, from_canonical):
+    _, fgm, cf = build(params)
+    dec = decompose(fgm, canonical=cf if from_canonical else None)
+    assert dec.tolerances["nullspace"].startswith("canonical" if from_canonical else "SVD")
     for name, task in TASKS.items():
         sub = dec[name]
         dim, sums = svd_task_dim(fgm, task.zero, task.nonzero)
