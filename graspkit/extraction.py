@@ -68,17 +68,22 @@ class Kinematics:
         self.hand_dofs = np.asarray(hand_dofs, dtype=int)
         self.object_dofs = np.asarray(object_dofs, dtype=int)
         self._qvel = np.zeros(model.nv)
+        self._dofs = np.concatenate([self.hand_dofs, self.object_dofs])
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self.R_object_ref: dict[int, np.ndarray] = {}  # object body -> rotation at the reference
 
-    def move(self, dq=None, du=None) -> None:
+    def move(self, dq=None, du=None, *, dphi=None) -> None:
+        """Hand dofs by ``dq``, chain dofs by ``du`` (or both at once: ``dphi``, hand first)."""
         v = self._qvel
         v[:] = 0.0
-        if dq is not None:
-            v[self.hand_dofs] = dq
-        if du is not None:
-            v[self.object_dofs] = du
+        if dphi is not None:
+            v[self._dofs] = dphi
+        else:
+            if dq is not None:
+                v[self.hand_dofs] = dq
+            if du is not None:
+                v[self.object_dofs] = du
         qpos = self.data.qpos
         qpos[:] = self.qpos_ref
         mujoco.mj_integratePos(self.model, qpos, v, 1.0)
@@ -147,6 +152,8 @@ class _Batch:
             start += c.size
         f6 = np.array(f6).reshape(n, 2, 3).transpose(0, 2, 1)  # (n, 3, 2): force, moment in frame axes
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
+        self.single = bool(np.all(self.obj == self.obj[0]))
+        self.single_body = int(self.obj[0])
         self.jac_h = np.zeros((n, 6, nv))  # rows: jacp, jacr (contiguous halves for mj_jac)
         self.jac_o = np.zeros((n, 6, nv))
         # the mj_jac calls, prepared once: (jacp view, jacr view, body) per point
@@ -159,8 +166,12 @@ class _Batch:
         """(J^T fc, G fc) at the current configuration of ``kin``."""
         m, d = kin.model, kin.data
         n = self.hand.size
-        Ro = d.xmat[self.obj].reshape(n, 3, 3)
-        p_obj = d.xpos[self.obj] + (Ro @ self.r_obj[..., None])[..., 0]
+        if self.single:  # every contact on one object body: one rotation for all
+            Ro = d.xmat[self.single_body].reshape(3, 3)
+            p_obj = d.xpos[self.single_body] + self.r_obj @ Ro.T
+        else:
+            Ro = d.xmat[self.obj].reshape(n, 3, 3)
+            p_obj = d.xpos[self.obj] + (Ro @ self.r_obj[..., None])[..., 0]
         if point == "material":
             p_hand = d.xpos[self.hand] + (d.xmat[self.hand].reshape(n, 3, 3) @ self.r_hand[..., None])[..., 0]
         else:
@@ -230,7 +241,7 @@ def extract(
             vals = []
             for sign in (1.0, -1.0):
                 e[k] = sign * h
-                kin.move(e[:nq], e[nq:])
+                kin.move(dphi=e)
                 vals.append(batch.generalized(kin, point))
             e[k] = 0.0
             dtau = (vals[0][0] - vals[1][0]) / (2 * h)

@@ -41,16 +41,17 @@ def rref(A: np.ndarray, *, tol: float, ncols: int | None = None) -> tuple[np.nda
     for col in range(ncols):
         if row >= m:
             break
-        k = row + int(np.argmax(np.abs(R[row:, col])))
-        if abs(R[k, col]) <= tol:
-            R[row:, col] = 0.0
+        column = R[row:, col]
+        k = int(np.abs(column).argmax())
+        if abs(column[k]) <= tol:
+            column[:] = 0.0
             continue
-        if k != row:
-            R[[row, k]] = R[[k, row]]
-        R[row] /= R[row, col]
-        others = np.arange(m) != row
-        R[others] -= np.outer(R[others, col], R[row])
-        R[others, col] = 0.0
+        if k:
+            R[[row, row + k]] = R[[row + k, row]]
+        R[row] /= R[row, col]  # the pivot is now exactly 1
+        factor = R[:, col].copy()
+        factor[row] = 0.0
+        R -= factor[:, None] * R[row]  # clears the column exactly: x - x * 1
         pivots.append(col)
         row += 1
     return R, tuple(pivots)

@@ -1,0 +1,37 @@
+"""The float RREF (with tolerance) against sympy's exact RREF, and the limited-pivot form."""
+
+import numpy as np
+import sympy
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from graspkit.linalg import rref, rref_exact
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 7), st.integers(1, 9), st.integers(0, 4))
+def test_float_rref_equals_exact_rref(seed, m, n, rank_drop):
+    rng = np.random.default_rng(seed)
+    A = rng.integers(-4, 5, size=(m, n)).astype(float)
+    if rank_drop and m > 1:  # make some rows combinations of others: a rank-deficient matrix
+        for i in range(min(rank_drop, m - 1)):
+            A[-1 - i] = A[0] * rng.integers(-2, 3) + A[min(1, m - 1)] * rng.integers(-2, 3)
+    R, piv = rref(A, tol=1e-9 * max(1.0, np.abs(A).max()))
+    E, epiv = sympy.Matrix(A.astype(int)).rref()
+    assert piv == tuple(epiv)
+    np.testing.assert_allclose(R, np.array(E.tolist(), dtype=float), atol=1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.integers(1, 8))
+def test_limited_pivots_return_the_row_operations(seed, k, r):
+    """rref([X | I], ncols) = [E X | E]: the right block is the invertible row-operation matrix."""
+    rng = np.random.default_rng(seed)
+    X = rng.integers(-3, 4, size=(k, r)).astype(float)
+    R, piv = rref(np.hstack([X, np.eye(k)]), tol=1e-9, ncols=r)
+    E = R[:, r:]
+    np.testing.assert_allclose(E @ X, R[:, :r], atol=1e-9)
+    assert abs(np.linalg.det(E)) > 1e-12 and all(p < r for p in piv)
+    Re, epiv = rref_exact(sympy.Matrix(np.hstack([X, np.eye(k)]).astype(int)), ncols=r)
+    assert tuple(epiv) == piv
+    np.testing.assert_allclose(np.array(Re.tolist(), dtype=float)[:, :r], R[:, :r], atol=1e-9)
