@@ -213,7 +213,7 @@ class ValidationRecording:
     def finish(self, validation) -> None:
         rec = self.rec
         for case in validation.cases:
-            for k, a in enumerate(case.amplitudes):
+            for k in range(len(case.amplitudes)):
                 rec.rec.set_time("amplitude", sequence=k)
                 for v, errs in case.relative_error.items():
                     if errs is not None:

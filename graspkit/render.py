@@ -46,7 +46,6 @@ def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720
     d = mujoco.MjData(m)
     d.qpos[:] = scene.qpos_ref
     mujoco.mj_forward(m, d)
-    extent = float(m.stat.extent)
     try:
         renderer = mujoco.Renderer(m, height=height, width=width)
     except Exception as exc:  # no GL context: say what to set

@@ -426,7 +426,7 @@ def _order(spec, m, found: list[DetectedContact]) -> list[DetectedContact]:
         (_name(m, _OBJ.mjOBJ_BODY, c.hand_body, "body"), _name(m, _OBJ.mjOBJ_GEOM, c.hand_geom, "geom")) for c in found
     ]
     rank = []
-    for c, names in zip(found, labels):
+    for names in labels:
         hits = [i for i, key in enumerate(order) if key in names]
         if not hits:
             raise SceneError(

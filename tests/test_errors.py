@@ -106,7 +106,7 @@ def test_invalid_inputs_choices_and_names():
     with pytest.raises(ShapeError, match="w: expected 3 entries"):
         cf.response(dw=[1.0, 2.0])
     with pytest.raises(InputError, match="grasp stiffness"):
-        cf.grasp_stiffness
+        _ = cf.grasp_stiffness
     with pytest.raises(InputError, match="unknown variable"):
         decompose(fgm).space.subspace("mine", zero=("x",))
     with pytest.raises(InputError, match="rtol"):

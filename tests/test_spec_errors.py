@@ -1,6 +1,5 @@
 """A spec or scene that does not fit gets one clear message naming the field and the choices."""
 
-import shutil
 from pathlib import Path
 
 import pytest
