@@ -9,6 +9,7 @@
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
     graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
+    graspkit symbolic [--latex] [--json] [--inputs w,sigma_r]
 
 FILE is a grasp spec (``.toml``, see :mod:`graspkit.spec`) or a matrix file (``.npz`` or
 ``.mat``, see :mod:`graspkit.matrixfile`).
@@ -122,6 +123,13 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", required=True, metavar="RESULTS", help="results file (.npz or .parquet)")
     b.add_argument("--workers", type=int, default=None, help="processes (default: the machine's cores)")
     b.add_argument("--force", action="store_true", help="overwrite the results file if it exists")
+
+    y = sub.add_parser("symbolic", help="the cFGM blocks in symbolic form (GEROME-B on block symbols)",
+                       description="Run GEROME-B (Algorithm 1) on the FGM's block symbols and print every W and R "
+                       "block of eq. (19) as an expression in G, J, S and the stiffnesses.")
+    y.add_argument("--latex", action="store_true", help="LaTeX instead of plain text")
+    y.add_argument("--json", action="store_true", help="a JSON document {W: {..}, R: {..}} of sympy strings")
+    y.add_argument("--inputs", default="w,sigma_r", help="the input choice (footnote 5), e.g. u,eta")
     return parser
 
 
@@ -297,7 +305,29 @@ def cmd_batch(args) -> int:
     return 0
 
 
-COMMANDS = {"batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate, "animate": cmd_animate, "view": cmd_view, "render": cmd_render}
+def cmd_symbolic(args) -> int:
+    from .symbolic import symbolic_gerome_b
+
+    inputs = tuple(x.strip() for x in args.inputs.split(","))
+    result = symbolic_gerome_b(inputs=inputs)
+    text = result.text(latex=args.latex and not args.json)
+    if args.json:
+        print(json.dumps(text, indent=1))
+        return 0
+    print(f"cFGM of eq. (19) for inputs d{inputs[0]}, d{inputs[1]} (GEROME-B pivots: "
+          + ", ".join(f"{e}/{v}" for e, v in result.pivots) + ")")
+    for key, table in (("W", text["W"]), ("R", text["R"])):
+        for x, expr in table.items():
+            print(f"{key}_{x} = {expr}")
+    if inputs[0] == "w":
+        import sympy
+
+        cg = result.grasp_compliance
+        print(f"C_g = -W_u = {sympy.latex(cg) if args.latex else sympy.sstr(cg)}")
+    return 0
+
+
+COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate, "animate": cmd_animate, "view": cmd_view, "render": cmd_render}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

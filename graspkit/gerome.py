@@ -28,7 +28,7 @@ from .canonical import DEFAULT_INPUTS, CanonicalForm, check_inputs, residual_of,
 from .errors import NoPivotError
 from .fgm import FGM
 
-__all__ = ["DEFAULT_PIVOTS", "pivot_preferences", "gerome_b"]
+__all__ = ["DEFAULT_PIVOTS", "pivot_preferences", "eliminate", "NumericBlocks", "gerome_b"]
 
 DEFAULT_PIVOTS: tuple[tuple[str, str], ...] = (
     ("contact_law", "fc"),
@@ -62,6 +62,69 @@ def _full_rank(block) -> bool:
     return bool(s[-1] > max(block.shape) * np.finfo(float).eps * 1e3 * s[0])
 
 
+class NumericBlocks:
+    """The block algebra of the numeric GEROME-B: numpy blocks, LU solves for Delta."""
+
+    @staticmethod
+    def valid_pivot(block) -> bool:
+        return _full_rank(block)
+
+    @staticmethod
+    def left_inverse(block):
+        factor = scipy.linalg.lu_factor(block, check_finite=False)
+        return lambda X: scipy.linalg.lu_solve(factor, X, check_finite=False)
+
+    @staticmethod
+    def product(L, X):
+        return L @ X
+
+    @staticmethod
+    def subtract(A, B):
+        return -B if A is None else A - B
+
+    @staticmethod
+    def identity(block):
+        return np.eye(block.shape[0])
+
+
+def eliminate(blocks: dict, rows, cols, dependent, prefs, algebra):
+    """Algorithm 1 on a table of blocks ``{(equation, variable): block or None}`` (None: zero).
+
+    For each pivot h (Definition 1, chosen from ``prefs`` first): step (i) multiplies its block
+    row by Delta = Phi_hh^-1, step (ii) subtracts Phi_kh times it from every other block row k.
+    ``algebra`` supplies the block operations (numeric or symbolic). Returns the pivots used, in
+    order; ``blocks`` then holds the canonical form."""
+    free_rows, free_cols = list(rows), list(dependent)
+    used: list[tuple[str, str]] = []
+    for _ in range(len(dependent)):
+        pivot = _choose_pivot(blocks, prefs, free_rows, free_cols, algebra.valid_pivot)
+        if pivot is None:
+            raise NoPivotError(
+                "GEROME-B found no valid pivot (Definition 1: a square full-rank block, alone in its row "
+                f"and column, not a coefficient of an input) for equations {', '.join(free_rows)} and "
+                f"variables {', '.join(free_cols)}; pivots so far: "
+                + (", ".join(f"{e}/{v}" for e, v in used) or "none")
+            )
+        h, v = pivot
+        free_rows.remove(h)
+        free_cols.remove(v)
+        used.append(pivot)
+        apply_delta = algebra.left_inverse(blocks[h, v])  # step (i): M^2_hh(Delta)
+        for j in cols:
+            if blocks[h, j] is not None and j != v:
+                blocks[h, j] = apply_delta(blocks[h, j])
+        blocks[h, v] = algebra.identity(blocks[h, v])
+        for k in rows:  # step (ii): M^3_kh(Lambda), Lambda = -Phi_kh
+            lam = blocks[k, v] if k != h else None
+            if lam is None:
+                continue
+            for j in cols:
+                if j != v and blocks[h, j] is not None:
+                    blocks[k, j] = algebra.subtract(blocks[k, j], algebra.product(lam, blocks[h, j]))
+            blocks[k, v] = None
+    return used
+
+
 def gerome_b(fgm: FGM, *, inputs=DEFAULT_INPUTS, pivots=None) -> CanonicalForm:
     """The canonical form of ``fgm`` by GEROME-B (Algorithm 1).
 
@@ -76,41 +139,8 @@ def gerome_b(fgm: FGM, *, inputs=DEFAULT_INPUTS, pivots=None) -> CanonicalForm:
         for v in cols:
             b = np.array(fgm.block(e, v))
             blocks[e, v] = b if np.any(b) else None
-
     prefs = tuple(pivots) if pivots is not None else pivot_preferences(inputs)
-    free_rows, free_cols = list(rows), list(dependent.names)
-    used: list[tuple[str, str]] = []
-    for _ in range(len(dependent.names)):
-        pivot = _choose_pivot(blocks, prefs, free_rows, free_cols)
-        if pivot is None:
-            raise NoPivotError(
-                "GEROME-B found no valid pivot (Definition 1: a square full-rank block, alone in its row "
-                f"and column, not a coefficient of an input) for equations {', '.join(free_rows)} and "
-                f"variables {', '.join(free_cols)}; pivots so far: "
-                + (", ".join(f"{e}/{v}" for e, v in used) or "none")
-            )
-        h, v = pivot
-        free_rows.remove(h)
-        free_cols.remove(v)
-        used.append(pivot)
-        # step (i): M^2_hh(Delta) with Delta = Phi_hh^-1
-        factor = scipy.linalg.lu_factor(blocks[h, v], check_finite=False)
-        for j in cols:
-            if blocks[h, j] is not None and j != v:
-                blocks[h, j] = scipy.linalg.lu_solve(factor, blocks[h, j], check_finite=False)
-        blocks[h, v] = np.eye(fgm.cols.size(v))
-        # step (ii): M^3_kh(Lambda) with Lambda = -Phi_kh for every other block row k
-        for k in rows:
-            lam = blocks[k, v] if k != h else None
-            if lam is None:
-                continue
-            for j in cols:
-                if j == v or blocks[h, j] is None:
-                    continue
-                update = lam @ blocks[h, j]
-                blocks[k, j] = -update if blocks[k, j] is None else blocks[k, j] - update
-            blocks[k, v] = None
-
+    used = eliminate(blocks, rows, cols, dependent.names, prefs, NumericBlocks)
     row_of = {v: e for e, v in used}
     phi_i = np.zeros((dependent.total, independent.total))
     for x in dependent.names:
@@ -130,12 +160,12 @@ def gerome_b(fgm: FGM, *, inputs=DEFAULT_INPUTS, pivots=None) -> CanonicalForm:
     )
 
 
-def _choose_pivot(blocks, prefs, free_rows, free_cols):
+def _choose_pivot(blocks, prefs, free_rows, free_cols, valid):
     for e, v in prefs:
-        if e in free_rows and v in free_cols and _full_rank(blocks[e, v]):
+        if e in free_rows and v in free_cols and valid(blocks[e, v]):
             return e, v
     for e in free_rows:
         for v in free_cols:
-            if _full_rank(blocks[e, v]):
+            if valid(blocks[e, v]):
                 return e, v
     return None

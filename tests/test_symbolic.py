@@ -1,0 +1,115 @@
+"""Symbolic GEROME-B: every W and R block, evaluated for random hands' matrices, equals the
+numeric canonical form; the pivots follow Definition 1; the CLI prints text, LaTeX and JSON.
+The evaluation of the expressions is written here (a small recursive interpreter of sympy's
+matrix expressions), independent of graspkit.symbolic.evaluate."""
+
+import json
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from graspkit import NoPivotError, assemble_fgm, canonical_form
+from graspkit.cli import main
+from graspkit.symbolic import evaluate, symbolic_gerome_b
+from randomhands import random_model
+
+
+def interpret(e, values, sizes):
+    if isinstance(e, sp.MatrixSymbol):
+        return values[e.name]
+    if isinstance(e, sp.Identity):
+        return np.eye(sizes[str(e.shape[0])])
+    if isinstance(e, sp.ZeroMatrix):
+        return np.zeros((sizes[str(e.shape[0])], sizes[str(e.shape[1])]))
+    if isinstance(e, sp.Transpose):
+        return interpret(e.arg, values, sizes).T
+    if isinstance(e, (sp.Inverse, sp.MatPow)):
+        base = e.arg if isinstance(e, sp.Inverse) else e.base
+        power = -1 if isinstance(e, sp.Inverse) else int(e.exp)
+        return np.linalg.matrix_power(interpret(base, values, sizes), power)
+    if isinstance(e, sp.MatMul):
+        scalar, mats = e.as_coeff_matrices()
+        out = interpret(mats[0], values, sizes)
+        for a in mats[1:]:
+            out = out @ interpret(a, values, sizes)
+        return float(scalar) * out
+    if isinstance(e, sp.MatAdd):
+        return sum(interpret(a, values, sizes) for a in e.args)
+    raise TypeError(type(e))
+
+
+@pytest.fixture(scope="module")
+def symbolic():
+    return {inputs: symbolic_gerome_b(inputs=inputs) for inputs in (("w", "sigma_r"), ("u", "eta"))}
+
+
+@pytest.mark.parametrize("inputs", [("w", "sigma_r"), ("u", "eta")])
+@pytest.mark.parametrize("seed", range(4))
+def test_every_block_equals_the_numeric_canonical_form(symbolic, seed, inputs):
+    model = random_model(seed, spatial=bool(seed % 2), fingers=2 + seed % 2, joints=3,
+                         synergies=None if seed == 0 else 2)
+    cf = canonical_form(assemble_fgm(model), inputs=inputs)
+    values = {"G": model.G, "J": model.J, "K_c": model.Kc, "Q_j": model.Qj, "U_j": model.Uj, "U_g": model.Ug,
+              "K_q": model.Kq, "S": model.S, "Sigma": model.Sigma, "K_sigma": model.Ks}
+    sz = model.sizes
+    sizes = {"c": sz["fc"], "n_q": sz["q"], "n_sigma": sz["sigma"], "n_w": sz["w"]}
+    sc = symbolic[inputs]
+    for name, table, numeric in (("W", sc.W, cf.W), ("R", sc.R, cf.R)):
+        for x, expr in table.items():
+            scale = max(1.0, np.max(np.abs(numeric[x])))
+            np.testing.assert_allclose(interpret(expr, values, sizes), numeric[x], atol=1e-8 * scale, err_msg=f"{name}_{x}")
+            np.testing.assert_allclose(evaluate(expr, values), numeric[x], atol=1e-8 * scale, err_msg=f"{name}_{x}")
+
+
+def test_pivots_follow_definition_1(symbolic):
+    assert symbolic[("w", "sigma_r")].pivots == (
+        ("contact_law", "fc"), ("hand_equilibrium", "tau"), ("synergy_equilibrium", "eta"),
+        ("object_equilibrium", "u"), ("joint_elasticity", "q"), ("synergy_elasticity", "sigma"))
+    # a block row whose only block is not square has no pivot: a named error
+    from graspkit.gerome import eliminate
+    from graspkit.symbolic import SymbolicBlocks
+
+    n = sp.Symbol("n", integer=True, positive=True)
+    table = {("rod", "x"): sp.MatrixSymbol("A", n, n + 1), ("rod", "input"): sp.MatrixSymbol("B", n, 1)}
+    with pytest.raises(NoPivotError, match="Definition 1.*equations rod"):
+        eliminate(table, ["rod"], ["x", "input"], ["x"], (), SymbolicBlocks)
+
+
+def test_grasp_compliance_without_hand_is_the_object_stiffness_inverse(symbolic):
+    # the leading term of C_g = -W_u: -(U_g - G K_c G^T)^-1 when the hand does not move
+    text = sp.sstr(symbolic[("w", "sigma_r")].grasp_compliance)
+    assert text.startswith("-(-G*K_c*G.T + U_g)**(-1)")
+
+
+def test_symbolic_cli(capsys):
+    assert main(["symbolic", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["W"]) == set(doc["R"]) == {"fc", "tau", "eta", "u", "q", "sigma"}
+    assert "K_sigma" in doc["R"]["fc"] and "G" in doc["W"]["u"]
+    assert main(["symbolic", "--latex"]) == 0
+    assert "\\left(" in capsys.readouterr().out
+    assert main(["symbolic"]) == 0
+    out = capsys.readouterr().out
+    assert "R_fc =" in out and "C_g = -W_u =" in out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_readme_forms_of_rf_and_cg(seed):
+    """The compact forms of R_f and C_g that the README documents (named sub-expressions of
+    what symbolic GEROME-B prints) equal the numeric canonical form."""
+    m = random_model(seed, spatial=bool(seed % 2), fingers=3, joints=3, synergies=2)
+    cf = canonical_form(assemble_fgm(m))
+    G, J, Kc, Kq, Ks, S = m.G, m.J, m.Kc, m.Kq, m.Ks, m.S
+    inv = np.linalg.inv
+    Ko = G @ Kc @ G.T - m.Ug
+    V = inv(Ko) @ G @ Kc @ J
+    P = Kc @ (J - G.T @ V)
+    U = m.Qj + J.T @ Kc @ J - (J.T @ Kc @ G.T - m.Uj) @ V
+    X = inv(U + Kq) @ Kq
+    Rf = -P @ X @ S @ inv(S.T @ U @ X @ S + m.Sigma + Ks) @ Ks
+    np.testing.assert_allclose(Rf, cf.controllable_internal_forces, atol=1e-8 * max(1, np.abs(Rf).max()))
+    Ka = inv(np.eye(len(Kq)) + Kq @ S @ inv(Ks + m.Sigma) @ S.T) @ Kq
+    H = Ka + J.T @ Kc @ J + m.Qj
+    Kg = Ko - G @ Kc @ J @ inv(H) @ (J.T @ Kc @ G.T - m.Uj)
+    np.testing.assert_allclose(inv(Kg), cf.grasp_compliance, atol=1e-8 * max(1, np.abs(inv(Kg)).max()))
