@@ -343,6 +343,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GraspkitError as exc:
         print(f"graspkit: error: {exc}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:
+        if exc.name != "sympy":
+            raise
+        print("graspkit: error: this needs sympy (pip install 'graspkit[symbolic]')", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. piped into head: stop quietly
+        sys.stdout = open(os.devnull, "w")
+        return 0
     return 2  # pragma: no cover - argparse enforces a command
 
 
