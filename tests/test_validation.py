@@ -150,3 +150,39 @@ def test_validate_cli_contacts_mode_json(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["mode"] == "contacts" and doc["notes"] and len(doc["cases"]) == 1
     assert code in (0, 1)  # 1: a run kept creeping past its window (reported, not hidden)
+
+
+@pytest.mark.parametrize("scene, convention", [("pinch", 'jacobian = "coincident"'), ("tripod_hand", 'wrench = "object"')])
+def test_softgrasp_conventions_replay_with_order_two(tmp_path, scene, convention):
+    """The hand Jacobian at the coincident point and the object-frame wrench (U_g = 0) are
+    replayed consistently, on grasps under gravity (where U_g != 0 in the world convention).
+    (The pinch cannot take the object-frame wrench: only U_g stiffens its rotation about the
+    line through its two contacts, and graspkit says so with a SingularFGMError.)"""
+    import shutil
+
+    folder = SCENES if scene == "pinch" else ROOT / "models"
+    shutil.copy(folder / f"{scene}.xml", tmp_path / f"{scene}.xml")
+    spec = tmp_path / "spec.toml"
+    spec.write_text((folder / f"{scene}.toml").read_text() + f"\n[conventions]\n{convention}\n")
+    grasp = load_grasp(spec, progress=lambda s: None)
+    if "object" in convention:
+        assert np.all(grasp.model.Ug == 0)
+    nw, ns = 6, grasp.model.sizes["sigma"]
+    force = float(np.max(np.abs(grasp.fc)))
+    cases = [("dw[0]", np.eye(nw)[0] * force, np.zeros(ns)), ("dw[4]", np.eye(nw)[4] * force * 0.03, np.zeros(ns)),
+             ("dsigma_r[0]", np.zeros(nw), np.eye(ns)[0])]
+    v = validate(grasp, cases=cases, amplitudes=(1e-2, 3e-3, 1e-3))
+    orders = [o for c in v.cases for o in c.order.values() if o is not None]
+    assert v.all_settled and orders and min(orders) >= 1.9
+
+
+def test_object_frame_wrench_can_leave_a_grasp_unheld(tmp_path):
+    import shutil
+
+    from graspkit import SingularFGMError
+
+    shutil.copy(SCENES / "pinch.xml", tmp_path / "pinch.xml")
+    spec = tmp_path / "spec.toml"
+    spec.write_text((SCENES / "pinch.toml").read_text() + '\n[conventions]\nwrench = "object"\n')
+    with pytest.raises(SingularFGMError, match="object is not held"):
+        validate(load_grasp(spec, progress=lambda s: None), cases=[("dw", np.eye(6)[0], np.zeros(2))])
