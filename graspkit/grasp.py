@@ -20,7 +20,7 @@ from .contacts import ContactInfo, contact_frame
 from .errors import InputError, SpecError
 from .extraction import Extraction, Kinematics, MaterialContact, extract, material_contacts
 from .model import GraspModel
-from .scene import Scene, load_scene, pair_wrench
+from .scene import Scene, load_scene, normal_stiffness, pair_wrench
 from .spec import GraspSpec, load_spec
 
 __all__ = ["Grasp", "load_grasp"]
@@ -204,7 +204,7 @@ def _kc(spec, scene, material, sources):
                 f"({c.solref[0]:g}, {c.solref[1]:g}), which states no stiffness; give stiffness.kc, or solref with "
                 "negative values (-stiffness, -damping) in the MJCF"
             )
-        k = -float(c.solref[0])
+        k, _ = normal_stiffness(scene.source_model, scene.source_data, c)
         moments = [int(np.argmax(row)) >= 3 for row in mc.B]  # rows picking a moment component
         if any(moments) and spec.stiffness.kc_torsion is None:
             raise SpecError(
@@ -212,7 +212,7 @@ def _kc(spec, scene, material, sources):
                 "give stiffness.kc_torsion [N m/rad] (or stiffness.kc)"
             )
         blocks.append(np.diag([spec.stiffness.kc_torsion if is_m else k for is_m in moments]))
-    sources["Kc"] = "from the MJCF contact solref (negative stiffness)"
+    sources["Kc"] = "from the MJCF contact solref (-K, -B), calibrated: K / ((1 - d) A) per contact (MuJoCo's normal stiffness)"
     return blocks
 
 

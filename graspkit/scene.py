@@ -29,7 +29,7 @@ import numpy as np
 from .errors import SceneError
 from .spec import GraspSpec
 
-__all__ = ["DetectedContact", "Scene", "load_scene", "pair_wrench", "CHAIN_AXES"]
+__all__ = ["DetectedContact", "Scene", "load_scene", "pair_wrench", "normal_stiffness", "CHAIN_AXES"]
 
 _OBJ = mujoco.mjtObj
 CHAIN_AXES = {
@@ -51,10 +51,28 @@ class DetectedContact:
     tangent: np.ndarray
     distance: float
     solref: np.ndarray
+    diag_a: float = float("nan")  # efc_diagA of the normal row in the detection pass
+    impedance: float = float("nan")  # the constraint impedance d there (efc_KBIP)
 
 
 def _name(m, kind, i, fallback: str) -> str:
     return mujoco.mj_id2name(m, kind, i) or f"{fallback}{i}"
+
+
+def normal_stiffness(m: mujoco.MjModel, d: mujoco.MjData, c: "DetectedContact") -> tuple[float, str]:
+    """MuJoCo's incremental normal stiffness of contact ``c`` [N/m]: with solref = (-K, -B) it
+    pushes with K depth / ((1 - d) A) at rest (A the normal row's efc_diagA, d its impedance), so
+    the stiffness is K / ((1 - d) A). A and d come from the model's own contact of the same geom
+    pair in ``d`` (the reference state), else from the detection pass. Returns (k, where from)."""
+    K = -float(c.solref[0])
+    for k in range(d.ncon):
+        con = d.contact[k]
+        if {int(con.geom1), int(con.geom2)} == {c.hand_geom, c.object_geom} and con.efc_address >= 0:
+            A, imp = float(d.efc_diagA[con.efc_address]), float(d.efc_KBIP[con.efc_address, 2])
+            return K / ((1.0 - imp) * A), "reference contact"
+    if np.isfinite(c.diag_a) and np.isfinite(c.impedance):
+        return K / ((1.0 - c.impedance) * c.diag_a), "detection pass"
+    return K, "solref alone"
 
 
 def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom: int, point) -> tuple[np.ndarray, np.ndarray]:
@@ -379,10 +397,13 @@ def _detect(spec, m, d, qpos, obj, obj_tree, hand, notes) -> list[DetectedContac
                 environment += 1
                 continue
             frame = np.array(c.frame).reshape(3, 3)
+            adr = int(c.efc_address)
             found.append(
                 DetectedContact(
                     int(m.geom_bodyid[hand_geom]), int(m.geom_bodyid[object_geom]), hand_geom, object_geom,
                     np.array(c.pos), sign * frame[0], sign * frame[1], float(c.dist), np.array(c.solref),
+                    float(d.efc_diagA[adr]) if adr >= 0 else float("nan"),
+                    float(d.efc_KBIP[adr, 2]) if adr >= 0 else float("nan"),
                 )
             )
         if hand_hand:

@@ -27,7 +27,8 @@ field is validated with a message that names it and its valid values. The format
     values = [[1, 0, 0], ...]    # given: one list per contact, in fc order and frame
 
     [stiffness]
-    kc = 1000.0                  # default: contact solref (negative = stiffness)
+    kc = 1000.0                  # default: MuJoCo's normal stiffness from the contact's solref
+                                 # (-K, -B): K / ((1 - d) A), d its impedance, A its efc_diagA
     kc_torsion = 0.1             # moment components, when kc comes from solref
     kq = 10.0                    # default: position-actuator kp, else joint stiffness
     ks = 10.0                    # synergy stiffness K_sigma (required)

@@ -168,5 +168,6 @@ def test_measured_preload_balances_gravity(tmp_path):
     assert grasp.w0[2] == pytest.approx(-0.2 * 9.81, rel=1e-3)
     assert abs(grasp.w0[0]) < 1e-6 and abs(grasp.w0[1]) < 1e-6
     assert "solref" in grasp.sources["Kc"] and "kp" in grasp.sources["Kq"]
-    assert grasp.model.Kc[0, 0] == pytest.approx(2000.0)
+    # MuJoCo's normal stiffness K / ((1 - d) A): solref -2000, default solimp d = 0.95, A = 25
+    assert grasp.model.Kc[0, 0] == pytest.approx(2000.0 / (0.05 * 25.0), rel=1e-6)
     assert grasp.model.Kq[0, 0] == pytest.approx(500.0)
