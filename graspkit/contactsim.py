@@ -161,8 +161,9 @@ class ContactReplay(SpringReplay):
             A = float(d.efc_diagA[d.contact[hits[0]].efc_address])
             dist = float(d.contact[hits[0]].dist)
             K = k_n * (1.0 - self.impedance) * A
-            m_eff = 1.0 / A if A > 0 else 1.0
-            m.pair_solref[p] = [-K, -2.0 * np.sqrt(K * m_eff / ((1.0 - self.impedance) * A) * 1.0)]
+            # critical damping of the normal direction (effective mass 1 / A), in solref's units
+            B = 2.0 * (1.0 - self.impedance) * np.sqrt(k_n * A)
+            m.pair_solref[p] = [-K, -B]
             m.pair_margin[p] = dist + f_n / k_n
             if f_n < 0:
                 self.notes.append(f"contact {i} has a pulling normal preload ({f_n:g}); MuJoCo's contacts only push")

@@ -168,6 +168,8 @@ def test_measured_preload_balances_gravity(tmp_path):
     assert grasp.w0[2] == pytest.approx(-0.2 * 9.81, rel=1e-3)
     assert abs(grasp.w0[0]) < 1e-6 and abs(grasp.w0[1]) < 1e-6
     assert "solref" in grasp.sources["Kc"] and "kp" in grasp.sources["Kq"]
-    # MuJoCo's normal stiffness K / ((1 - d) A): solref -2000, default solimp d = 0.95, A = 25
-    assert grasp.model.Kc[0, 0] == pytest.approx(2000.0 / (0.05 * 25.0), rel=1e-6)
+    # MuJoCo's normal stiffness K / ((1 - d) A): solref K = 2000, the default solimp's d = 0.95 past
+    # its width, and A = 1/m_box + 1/m_pad along the normal through the box's centre (0.2, 0.05 kg)
+    A = 1 / 0.2 + 1 / 0.05
+    assert grasp.model.Kc[0, 0] == pytest.approx(2000.0 / ((1 - 0.95) * A), rel=1e-6)
     assert grasp.model.Kq[0, 0] == pytest.approx(500.0)

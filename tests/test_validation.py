@@ -71,7 +71,9 @@ def test_kinematic_grasp_replay_keeps_the_preload_to_second_order():
     assert case.order["fc"] >= 1.9
     dfc = np.array(case.absolute_error["fc"])
     du = np.array([np.linalg.norm(s["u"]) for s in case.sim])
-    assert np.all(dfc < 1e-2 * du * 10)  # |dfc| / (Kc |du|) = O(a)
+    kc = float(grasp.model.Kc[0, 0])
+    # the object moves, the contact forces (nearly) do not: |dfc| / (K_c |du|) = O(a) << 1
+    assert np.all(dfc / (kc * du) < 1e-3)
     np.testing.assert_allclose(case.sim[-1]["q"] / case.amplitudes[-1], [-1, 1, 0, 0, -1, 1, 0, 0], atol=2e-3)
 
 
