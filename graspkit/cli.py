@@ -187,7 +187,7 @@ def cmd_validate(args) -> int:
     import numpy as np
 
     from .grasp import load_grasp
-    from .validation import DEFAULT_AMPLITUDES, validate
+    from .validation import DEFAULT_AMPLITUDES, subspace_cases, validate
 
     grasp = load_grasp(args.spec, progress=_progress)
     nw, ns = grasp.model.sizes["w"], grasp.model.sizes["sigma"]
@@ -230,16 +230,6 @@ def cmd_validate(args) -> int:
         _progress("error: some replays did not settle (see 'settled' above)")
         return 1
     return 0
-
-
-def subspace_cases(grasp, name: str):
-    """(label, dw, dsigma_r) of every basis vector of a subspace: its inputs replay it."""
-    from .analysis import analyze
-
-    sub = analyze(grasp.model).decomposition[name]
-    if sub.dim == 0:
-        raise InputError(f"subspace {name!r} is empty (dim 0) for this grasp: nothing to replay")
-    return [(f"{name}[{k}]", sub.vector(k)["w"], sub.vector(k)["sigma_r"]) for k in range(sub.dim)]
 
 
 def cmd_animate(args) -> int:

@@ -31,7 +31,7 @@ from .errors import InputError
 from .fgm import assemble_fgm
 from .grasp import Grasp
 
-__all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "validate"]
+__all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate"]
 
 VARIABLES = ("fc", "u", "q", "tau", "sigma")
 DEFAULT_AMPLITUDES = (1e-2, 3e-3, 1e-3)
@@ -128,6 +128,17 @@ def unit_cases(grasp: Grasp) -> list[tuple[str, np.ndarray, np.ndarray]]:
     out = [(f"dsigma_r[{i}]", np.zeros(nw), np.eye(ns)[i]) for i in range(ns)]
     out += [(f"dw[{i}]", np.eye(nw)[i] * scales[i], np.zeros(ns)) for i in range(nw)]
     return out
+
+
+def subspace_cases(grasp: Grasp, name: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(label, dw, dsigma_r) of every basis vector of a subspace (e.g. ``kinematic_grasp``): a
+    solution of eq. (14) is fixed by its inputs, so replaying them replays the basis vector."""
+    from .analysis import analyze
+
+    sub = analyze(grasp.model).decomposition[name]
+    if sub.dim == 0:
+        raise InputError(f"subspace {name!r} is empty (dim 0) for this grasp: nothing to replay")
+    return [(f"{name}[{k}]", sub.vector(k)["w"], sub.vector(k)["sigma_r"]) for k in range(sub.dim)]
 
 
 def fit_order(amplitudes: Sequence[float], errors: Sequence[float]) -> float | None:

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from graspkit import GraspModel
-from graspkit.cli import main, subspace_cases
+from graspkit.cli import main
 from graspkit.grasp import load_grasp
 from graspkit.simulation import SimulationError, SpringReplay
-from graspkit.validation import validate
+from graspkit.validation import subspace_cases, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = Path(__file__).parent / "scenes"
