@@ -209,7 +209,7 @@ class SolutionSpace:
         BZ = self.zero_space(zero)
         k = be.ncols(BZ)
         if nonzero and k:
-            sums = [self._restrict(BZ, (n,)) for n in nonzero]
+            sums = [self.zero_space(zero + (n,)) for n in nonzero]  # {Z = 0, n = 0}, shared with other tasks
             m = sum(be.ncols(s) for s in sums)
             stacked = be.hstack([*sums, BZ], self.layout.total)
             _, piv = be.rref(stacked, scale=be.scale(stacked))

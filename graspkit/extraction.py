@@ -154,6 +154,8 @@ class _Batch:
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
         self.single = bool(np.all(self.obj == self.obj[0]))
         self.single_body = int(self.obj[0])
+        self._bodies = np.concatenate([self.hand, self.obj])  # hand points, then object points
+        self._r_all = np.concatenate([self.r_hand, self.r_obj])[..., None]
         self.jac_h = np.zeros((n, 6, nv))  # rows: jacp, jacr (contiguous halves for mj_jac)
         self.jac_o = np.zeros((n, 6, nv))
         # the mj_jac calls, prepared once: (jacp view, jacr view, body) per point
@@ -166,16 +168,11 @@ class _Batch:
         """(J^T fc, G fc) at the current configuration of ``kin``."""
         m, d = kin.model, kin.data
         n = self.hand.size
-        if self.single:  # every contact on one object body: one rotation for all
-            Ro = d.xmat[self.single_body].reshape(3, 3)
-            p_obj = d.xpos[self.single_body] + self.r_obj @ Ro.T
-        else:
-            Ro = d.xmat[self.obj].reshape(n, 3, 3)
-            p_obj = d.xpos[self.obj] + (Ro @ self.r_obj[..., None])[..., 0]
-        if point == "material":
-            p_hand = d.xpos[self.hand] + (d.xmat[self.hand].reshape(n, 3, 3) @ self.r_hand[..., None])[..., 0]
-        else:
-            p_hand = p_obj
+        # every material point at once: x_b + R_b r, hand points first
+        points = d.xpos[self._bodies] + (d.xmat[self._bodies].reshape(2 * n, 3, 3) @ self._r_all)[..., 0]
+        p_obj = points[n:]
+        p_hand = points[:n] if point == "material" else p_obj
+        Ro = d.xmat[self.single_body].reshape(3, 3) if self.single else d.xmat[self.obj].reshape(n, 3, 3)
         jac = mujoco.mj_jac
         for (jp, jr, b), p in zip(self._calls_h, p_hand):
             jac(m, d, jp, jr, p, b)
