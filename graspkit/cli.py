@@ -149,6 +149,14 @@ def _progress(message: str) -> None:
     print(f"graspkit: {message}", file=sys.stderr)
 
 
+def _refuse_existing(path, force: bool) -> None:
+    """Before any slow work: a file the user has is never overwritten without --force."""
+    from pathlib import Path
+
+    if path and Path(path).exists() and not force:
+        raise InputError(f"{path} exists; refusing to overwrite it (pass --force)")
+
+
 def cmd_analyze(args) -> int:
     from .analysis import analyze
 
@@ -177,6 +185,7 @@ def cmd_extract(args) -> int:
     from .grasp import load_grasp
     from .matrixfile import save_matrix_file
 
+    _refuse_existing(args.output, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
     path = save_matrix_file(args.output, grasp.model, force=args.force)
     print(f"graspkit: wrote {path} ({len(grasp.contacts)} contacts, {len(grasp.joints)} joints)", file=sys.stderr)
@@ -189,6 +198,7 @@ def cmd_validate(args) -> int:
     from .grasp import load_grasp
     from .validation import DEFAULT_AMPLITUDES, subspace_cases, validate
 
+    _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
     nw, ns = grasp.model.sizes["w"], grasp.model.sizes["sigma"]
     cases = None
@@ -237,6 +247,7 @@ def cmd_animate(args) -> int:
     from .grasp import load_grasp
     from .recording import Recorder, record_subspace
 
+    _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
     sub = analyze(grasp.model).decomposition[args.subspace]
     if sub.dim == 0:
@@ -274,6 +285,7 @@ def cmd_render(args) -> int:
     from .grasp import load_grasp
     from .render import render_grasp
 
+    _refuse_existing(args.output, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
     path = render_grasp(grasp, args.output, width=args.width, height=args.height, force=args.force)
     _progress(f"wrote {path}")
@@ -281,13 +293,10 @@ def cmd_render(args) -> int:
 
 
 def cmd_batch(args) -> int:
-    from pathlib import Path
-
     from .batch import read_configs, run_batch, write_results
 
+    _refuse_existing(args.output, args.force)
     qpos = read_configs(args.configs)
-    if Path(args.output).exists() and not args.force:
-        raise InputError(f"{args.output} exists; refusing to overwrite it (pass --force)")
     results, rate = run_batch(args.spec, qpos, workers=args.workers, progress=_progress)
     write_results(args.output, results, force=args.force)
     failed = sum(1 for r in results if r["error"])
