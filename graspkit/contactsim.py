@@ -12,7 +12,11 @@ What this mode cannot represent, and why its agreement is reported separately:
 - MuJoCo's friction has no tangential spring: tangential contact compliance (the tangential
   part of K_c) is replaced by an almost rigid friction constraint;
 - contacts are re-detected every step, so contact points roll and slide over the surfaces
-  instead of staying material points;
+  instead of staying material points. This changes first-order preload effects too: on a pinch
+  under gravity, pushing along the pinch axis, the model (and spring mode) tilts the box by
+  -8e-6 rad per 3.8e-3 N through the moment of the weight-carrying friction forces at their
+  material points; MuJoCo, whose friction acts at the re-detected contact points, does not tilt
+  it (2e-8), while the displacement along the push agrees to 0.15%;
 - soft-finger and complete contacts' moment stiffness is not represented (condim 4/6 adds
   torsional friction, again without a spring).
 
