@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .canonical import DEFAULT_INPUTS, check_inputs
-from .fgm import EQUATION_SIZE_OF, EQUATIONS, VARIABLES
+from .fgm import EQUATIONS, VARIABLES
 from .gerome import eliminate, pivot_preferences
 
 __all__ = ["SYMBOLS", "symbols", "symbolic_fgm", "SymbolicCanonical", "symbolic_gerome_b", "evaluate"]
@@ -65,7 +65,6 @@ def symbolic_fgm():
         ("synergy_elasticity", "sigma_r"): -Ks,
     }
     table.update(entries)
-    assert all(EQUATION_SIZE_OF[e] in sizes for e in EQUATIONS)
     return table
 
 

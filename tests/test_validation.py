@@ -151,7 +151,9 @@ def test_validate_cli_contacts_mode_json(capsys):
                  "--amplitudes", "0.01,0.001", "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert doc["mode"] == "contacts" and doc["notes"] and len(doc["cases"]) == 1
-    assert code in (0, 1)  # 1: a run kept creeping past its window (reported, not hidden)
+    # exit 1 exactly when a run kept creeping past its window (reported, not hidden)
+    settled = all(all(c["settled"]) for c in doc["cases"])
+    assert code == (0 if settled else 1)
 
 
 @pytest.mark.parametrize("scene, convention", [("pinch", 'jacobian = "coincident"'), ("tripod_hand", 'wrench = "object"')])
