@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .canonical import DEFAULT_INPUTS, CanonicalForm, canonical_form, check_inputs
-from .decomposition import TASKS, Decomposition, decompose
+from .canonical import CanonicalForm, canonical_form, check_inputs
+from .decomposition import Decomposition, decompose
 from .errors import InputError
 from .fgm import FGM, assemble_fgm
 from .gerome import gerome_b
@@ -41,7 +41,7 @@ class Analysis:
     # --- JSON ------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         cf, dec = self.canonical, self.decomposition
-        doc: dict = {"source": self.source, "sizes": dict(self.model.sizes)}
+        doc: dict = {"source": self.source, "actuation": list(self.fgm.actuation.parts), "sizes": dict(self.model.sizes)}
         doc["n_contacts"] = self.model.n_contacts
         doc["contact_sizes"] = list(self.model.contact_sizes)
         doc.update({k: v for k, v in self.extra.items() if k != "report_lines"})
@@ -85,7 +85,9 @@ class Analysis:
         out: list[str] = []
         add = out.append
         add(f"graspkit analysis{f' of {self.source}' if self.source else ''}")
+        act = self.fgm.actuation
         add("sizes: " + "  ".join(f"#{k}={v}" for k, v in sz.items()) + f"  ({self.model.n_contacts} contacts)")
+        add(f"actuation: {act.describe()} (reference input d{act.reference}, actuation force d{act.force})")
         for line in self.extra.get("report_lines", []):
             add(line)
         r, c = self.fgm.shape
@@ -95,10 +97,10 @@ class Analysis:
         rank_how = (f"rank {tol['rank_tolerance']:.2e} on the equilibrated FGM (smallest kept singular value "
                     f"{_g(tol['sigma_min_kept'])})" if tol["nullspace"] == "SVD" else f"nullspace from the {tol['nullspace']}")
         add(f"  tolerances: rtol {tol['rtol']:.1e}, {rank_how}, RREF pivots {tol['rref_tolerance']:.2e} [{tol['method']}]")
-        add(f"solution space: dim {dec.solution_space_dim} (#w + #sigma = {sz['w'] + sz['sigma']})")
+        add(f"solution space: dim {dec.solution_space_dim} (#w + #{act.reference} = {sz['w'] + sz[act.reference]})")
         add("subspaces (Sec. 4.1):")
         for name, s in dec.subspaces.items():
-            desc = TASKS[name].description if name in TASKS else ""
+            desc = dec.tasks[name].description if name in dec.tasks else ""
             add(f"  {name.replace('_', ' '):22s} {s.dim:3d}   {desc}")
         inputs = ", ".join("d" + i for i in cf.inputs)
         cond = f"cond(Phi_d*) {cf.condition_number:.3g}, " if cf.condition_number is not None else ""
@@ -150,7 +152,7 @@ def _indent(text: str, pad: str = "    ") -> str:
 def analyze(
     model: GraspModel,
     *,
-    inputs=DEFAULT_INPUTS,
+    inputs=None,
     values: Mapping[str, object] | None = None,
     rtol: float = DEFAULT_RTOL,
     exact: bool = False,
@@ -160,23 +162,33 @@ def analyze(
 ) -> Analysis:
     """Run FGM, canonical form (``method`` "lu" or "gerome-b") and decomposition on ``model``.
 
-    ``values`` maps input names (``w``/``u`` and ``sigma_r``/``eta``, with or without a
-    leading ``d``) to vectors; when given, the response of eq. (18) is computed and an input
-    choice that includes them is used (e.g. ``du`` makes u an input). A missing input is zero.
+    ``inputs`` defaults to dw and the actuation's reference (dsigma_r for the soft synergy).
+    ``values`` maps input names (``w``/``u`` and the reference or the actuation force, e.g.
+    ``sigma_r``/``eta``, with or without a leading ``d``) to vectors; when given, the response
+    of eq. (18) is computed and an input choice that includes them is used (e.g. ``du`` makes u
+    an input). A missing input is zero.
     """
     if method not in METHODS:
         raise InputError(f"method {method!r} is unknown; expected one of {', '.join(METHODS)}")
-    given = {(key[1:] if key in ("dw", "du", "dsigma_r", "deta") else key): v for key, v in (values or {}).items()}
-    inputs = list(check_inputs(inputs))
+    act = model.actuation
+    firsts, seconds = act.input_choices
+    names = (*firsts, *seconds)
+    given = {(key[1:] if key[:1] == "d" and key[1:] in names else key): v for key, v in (values or {}).items()}
+    inputs = list(check_inputs(inputs, act))
     for name in given:
-        if name in ("u", "w"):
+        if name in firsts:
             inputs[0] = name
-        elif name in ("eta", "sigma_r"):
+        elif name in seconds:
             inputs[1] = name
         else:
-            raise InputError(f"d{name} cannot be an input; the inputs are dw or du, and dsigma_r or deta")
-    if "u" in given and "w" in given or "eta" in given and "sigma_r" in given:
-        raise InputError("give dw or du, and dsigma_r or deta, not both of a pair (footnote 5)")
+            raise InputError(
+                f"d{name} cannot be an input; the inputs are d{firsts[0]} or d{firsts[1]}, and d{seconds[0]} or "
+                f"d{seconds[1]} (actuation {act.describe()})"
+            )
+    if all(n in given for n in firsts) or all(n in given for n in seconds):
+        raise InputError(
+            f"give d{firsts[0]} or d{firsts[1]}, and d{seconds[0]} or d{seconds[1]}, not both of a pair (footnote 5)"
+        )
     fgm = assemble_fgm(model)
     solve = canonical_form if method == "lu" else gerome_b
     cf = solve(fgm, inputs=tuple(inputs))

@@ -7,7 +7,9 @@ output and input: ``W[x]`` is the block of output x for the first input (dw, or 
 for the second (dsigma_r, or deta), so that ``dx = -(W[x] d(first) + R[x] d(second))``.
 
 Footnote 5's other input choices are ``inputs=("u", "sigma_r")``, ``("w", "eta")`` and
-``("u", "eta")``. Phi_d* is factorized (LU), never inverted explicitly.
+``("u", "eta")``. For another actuation chain (:mod:`graspkit.actuation`) the second input is
+its reference (default) or its actuation force, e.g. ``("w", "q_r")`` or ``("w", "tau")`` for
+compliant joints alone. Phi_d* is factorized (LU), never inverted explicitly.
 """
 
 from __future__ import annotations
@@ -20,8 +22,9 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
+from .actuation import Actuation, actuation
 from .errors import InputError, SingularFGMError
-from .fgm import FGM, VARIABLES
+from .fgm import FGM
 from .layout import BlockLayout
 
 __all__ = [
@@ -41,12 +44,19 @@ INPUT_CHOICES = (("w", "u"), ("sigma_r", "eta"))
 SINGULAR_RCOND = 1e3 * np.finfo(float).eps
 
 
-def check_inputs(inputs) -> tuple[str, str]:
-    """Validate an input choice; returns it as a tuple (first, second)."""
+def check_inputs(inputs, act: Actuation | None = None) -> tuple[str, str]:
+    """Validate an input choice for the actuation ``act`` (default: the soft synergy); None
+    means its default (dw and its reference). Returns the choice as a tuple (first, second)."""
+    act = actuation() if act is None else act
+    if inputs is None:
+        return act.default_inputs
     inputs = tuple(inputs)
-    if len(inputs) != 2 or inputs[0] not in INPUT_CHOICES[0] or inputs[1] not in INPUT_CHOICES[1]:
-        valid = ", ".join(f"({a}, {b})" for a in INPUT_CHOICES[0] for b in INPUT_CHOICES[1])
-        raise InputError(f"inputs {inputs} are not a valid choice; expected one of {valid}")
+    choices = act.input_choices
+    if len(inputs) != 2 or inputs[0] not in choices[0] or inputs[1] not in choices[1]:
+        valid = ", ".join(f"({a}, {b})" for a in choices[0] for b in choices[1])
+        raise InputError(
+            f"inputs {inputs} are not a valid choice for the actuation {act.describe()}; expected one of {valid}"
+        )
     return inputs  # type: ignore[return-value]
 
 
@@ -94,8 +104,9 @@ class CanonicalForm:
         """
         given = dict(inputs or {}, **kw)
         named = {}
+        known = (*self.dependent.names, *self.independent.names)
         for key, value in given.items():
-            name = key[1:] if key.startswith("d") and key[1:] in VARIABLES else key
+            name = key[1:] if key.startswith("d") and key[1:] in known else key
             if name not in self.independent:
                 raise InputError(
                     f"input {key!r} is not an input of this canonical form; the inputs are "
@@ -145,17 +156,18 @@ class CanonicalForm:
 
 
 def split_columns(fgm: FGM, inputs: tuple[str, str]) -> tuple[BlockLayout, BlockLayout]:
-    dependent = fgm.cols.sub(v for v in VARIABLES if v not in inputs)
+    dependent = fgm.cols.sub(v for v in fgm.cols.names if v not in inputs)
     return dependent, fgm.cols.sub(inputs)
 
 
-def canonical_form(fgm: FGM, *, inputs=DEFAULT_INPUTS) -> CanonicalForm:
-    """The cFGM of ``fgm`` for the given input choice, by LU factorization of Phi_d*.
+def canonical_form(fgm: FGM, *, inputs=None) -> CanonicalForm:
+    """The cFGM of ``fgm`` for the given input choice (default: dw and the actuation's
+    reference), by LU factorization of Phi_d*.
 
     Raises :class:`SingularFGMError` when Phi_d* is (numerically) singular, naming the
     variable and equation blocks involved.
     """
-    inputs = check_inputs(inputs)
+    inputs = check_inputs(inputs, fgm.actuation)
     dependent, independent = split_columns(fgm, inputs)
     phi_d = fgm.columns(dependent.names)
     phi_i_star = fgm.columns(independent.names)

@@ -30,12 +30,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .actuation import Actuation
 from .errors import InputError
-from .fgm import FGM, VARIABLES
+from .fgm import FGM
 from .layout import BlockLayout
 from .linalg import DEFAULT_RTOL, equilibrate, nullspace, nullspace_exact, rationalize, rref, rref_exact
 
-__all__ = ["Task", "TASKS", "Subspace", "SolutionSpace", "Decomposition", "solution_space", "decompose"]
+__all__ = ["Task", "TASKS", "tasks_for", "Subspace", "SolutionSpace", "Decomposition", "solution_space", "decompose"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,20 @@ TASKS: dict[str, Task] = {
     ),
     "redundant_motions": Task(("w", "fc", "u"), ("q",), "dw = 0, dfc = 0, du = 0, dq != 0"),
 }
+
+
+def tasks_for(act: Actuation) -> dict[str, Task]:
+    """The task types for an actuation chain, with Sec. 6's external structural force:
+    dw != 0, dfc != 0 and, at the underactuation level, dtau* = 0 and dq* = 0 (``act.level``:
+    the level's force, its displacement and the reference input; for the soft synergy deta,
+    dsigma, dsigma_r, which eq. 13 makes the same subspace as Sec. 4.1.5's deta = dsigma_r = 0).
+    The other task types involve only w, fc, u and q and are the same for every chain."""
+    tasks = dict(TASKS)
+    level = ", ".join(f"d{v}" for v in act.level)
+    tasks["external_structural"] = Task(
+        act.level, ("w", "fc"), f"Sec. 6: dw != 0, dfc != 0, {level} = 0 (the underactuation level)"
+    )
+    return tasks
 
 
 @dataclass(frozen=True)
@@ -171,7 +186,7 @@ class SolutionSpace:
         names = tuple(names)
         bad = [n for n in names if n not in self.layout]
         if bad:
-            raise InputError(f"{what} names unknown variable(s) {bad}; the variables are {', '.join(VARIABLES)}")
+            raise InputError(f"{what} names unknown variable(s) {bad}; the variables are {', '.join(self.layout.names)}")
         return names
 
     def _restrict(self, B, group: Iterable[str]):
@@ -294,6 +309,8 @@ class Decomposition:
 
     space: SolutionSpace
     subspaces: dict[str, Subspace]
+    #: the task definitions the subspaces were computed for
+    tasks: dict = field(default_factory=dict)
 
     @property
     def solution_space_dim(self) -> int:
@@ -333,11 +350,12 @@ def decompose(
     max_denominator: int = 10**6,
     canonical=None,
 ) -> Decomposition:
-    """Solution space of ``fgm`` and the subspaces of ``tasks`` (default: :data:`TASKS`).
+    """Solution space of ``fgm`` and the subspaces of ``tasks`` (default: :func:`tasks_for`
+    its actuation).
 
     ``canonical`` (the FGM's :class:`~graspkit.canonical.CanonicalForm`) lets the nullspace be
     read off it instead of an SVD, when Phi_d* is well conditioned."""
     space = solution_space(fgm, rtol=rtol, exact=exact, max_denominator=max_denominator, canonical=canonical)
-    tasks = TASKS if tasks is None else tasks
+    tasks = tasks_for(fgm.actuation) if tasks is None else tasks
     subs = {name: space.subspace(name, zero=t.zero, nonzero=t.nonzero) for name, t in tasks.items()}
-    return Decomposition(space, subs)
+    return Decomposition(space, subs, dict(tasks))

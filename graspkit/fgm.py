@@ -1,10 +1,11 @@
-"""The Fundamental Grasp Matrix Phi* of eq. (14).
+"""The Fundamental Grasp Matrix Phi* of eq. (14), for any actuation chain.
 
-Variables (columns), in the order of MODEL_CONVENTIONS.md::
+For the paper's soft synergy (the default actuation) the variables (columns) are, in the order
+of MODEL_CONVENTIONS.md::
 
     dphi = [dfc, dtau, deta, du, dq, dsigma, dw, dsigma_r]
 
-Equations (row blocks), in the order of eq. (14)::
+and the equations (row blocks), in the order of eq. (14)::
 
     object_equilibrium   (2)        G dfc + U_g du + dw                       = 0
     hand_equilibrium     (8)       -J^T dfc + dtau - U_j du - Q_j dq          = 0
@@ -14,14 +15,18 @@ Equations (row blocks), in the order of eq. (14)::
     synergy_elasticity   (13)       deta + K_sigma dsigma - K_sigma dsigma_r  = 0
 
 r_Phi = #fc + 2#q + 2#sigma + #w rows, c_Phi = #fc + 2#q + 3#sigma + 2#w columns (eq. 15).
+Other actuation chains (:mod:`graspkit.actuation`) keep the first three row blocks and bring
+their own; the columns are the forces, the displacements, then the inputs (dw and the
+actuation's reference), always with one name per block.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .actuation import Actuation, actuation
 from .layout import BlockLayout
 from .model import GraspModel
 
@@ -66,6 +71,8 @@ class FGM:
     matrix: np.ndarray
     rows: BlockLayout
     cols: BlockLayout
+    #: the actuation chain the FGM was built for (its reference and force inputs, its level)
+    actuation: Actuation = field(default_factory=actuation, repr=False)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -86,35 +93,16 @@ class FGM:
 
 
 def assemble_fgm(model: GraspModel) -> FGM:
-    """Assemble eq. (14) from a :class:`GraspModel`."""
+    """Assemble eq. (14), or its analogue for ``model.actuation``, from a :class:`GraspModel`."""
+    act = model.actuation
     sz = model.sizes
-    cols = BlockLayout(VARIABLES, tuple(sz[v] for v in VARIABLES))
-    rows = BlockLayout(EQUATIONS, tuple(sz[EQUATION_SIZE_OF[e]] for e in EQUATIONS))
+    cols = BlockLayout(act.variable_names, tuple(sz[v] for v in act.variable_names))
+    rows = BlockLayout(act.equation_names, tuple(model.size_of[e.size] for e in act.equations))
     M = np.zeros((rows.total, cols.total))
-
-    def put(equation: str, variable: str, value) -> None:
-        M[rows.slice(equation), cols.slice(variable)] = value
-
-    G, J, S = model.G, model.J, model.S
-    Kc, Kq, Ks = model.Kc, model.Kq, model.Ks
-    put("object_equilibrium", "fc", G)
-    put("object_equilibrium", "u", model.Ug)
-    put("object_equilibrium", "w", np.eye(sz["w"]))
-    put("hand_equilibrium", "fc", -J.T)
-    put("hand_equilibrium", "tau", np.eye(sz["q"]))
-    put("hand_equilibrium", "u", -model.Uj)
-    put("hand_equilibrium", "q", -model.Qj)
-    put("contact_law", "fc", np.eye(sz["fc"]))
-    put("contact_law", "u", Kc @ G.T)
-    put("contact_law", "q", -Kc @ J)
-    put("joint_elasticity", "tau", np.eye(sz["q"]))
-    put("joint_elasticity", "q", Kq)
-    put("joint_elasticity", "sigma", -Kq @ S)
-    put("synergy_equilibrium", "tau", -S.T)
-    put("synergy_equilibrium", "eta", np.eye(sz["sigma"]))
-    put("synergy_equilibrium", "sigma", -model.Sigma)
-    put("synergy_elasticity", "eta", np.eye(sz["sigma"]))
-    put("synergy_elasticity", "sigma", Ks)
-    put("synergy_elasticity", "sigma_r", -Ks)
+    params = model.parameters()
+    eye = lambda key: np.eye(model.size_of[key])  # noqa: E731
+    for e in act.equations:
+        for variable, recipe in e.terms:
+            M[rows.slice(e.name), cols.slice(variable)] += recipe(params, eye)
     M.setflags(write=False)
-    return FGM(M, rows, cols)
+    return FGM(M, rows, cols, act)

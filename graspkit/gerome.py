@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from .canonical import DEFAULT_INPUTS, CanonicalForm, check_inputs, residual_of, split_columns
+from .actuation import actuation, pivot_order
+from .canonical import CanonicalForm, check_inputs, residual_of, split_columns
 from .errors import NoPivotError
 from .fgm import FGM
 
@@ -40,19 +41,12 @@ DEFAULT_PIVOTS: tuple[tuple[str, str], ...] = (
 )
 
 
-def pivot_preferences(inputs=DEFAULT_INPUTS) -> tuple[tuple[str, str], ...]:
-    """The pivots tried first, in order, for an input choice (footnote 5)."""
-    first, second = check_inputs(inputs)
-    swap = {}
-    if first == "u":
-        swap[("object_equilibrium", "u")] = ("object_equilibrium", "w")
-    if second == "eta":
-        swap[("synergy_equilibrium", "eta")] = None
-        swap[("synergy_elasticity", "sigma")] = ("synergy_elasticity", "sigma_r")
-    prefs = [swap.get(p, p) for p in DEFAULT_PIVOTS]
-    if second == "eta":
-        prefs.append(("synergy_equilibrium", "sigma"))
-    return tuple(p for p in prefs if p is not None)
+def pivot_preferences(inputs=None, act=None) -> tuple[tuple[str, str], ...]:
+    """The pivots tried first, in order, for an input choice (footnote 5) and an actuation
+    chain (default: the soft synergy, whose order is :data:`DEFAULT_PIVOTS` for dw, dsigma_r);
+    see :func:`graspkit.actuation.pivot_order`."""
+    act = actuation() if act is None else actuation(act)
+    return pivot_order(act, check_inputs(inputs, act))
 
 
 def _full_rank(block) -> bool:
@@ -125,13 +119,13 @@ def eliminate(blocks: dict, rows, cols, dependent, prefs, algebra):
     return used
 
 
-def gerome_b(fgm: FGM, *, inputs=DEFAULT_INPUTS, pivots=None) -> CanonicalForm:
+def gerome_b(fgm: FGM, *, inputs=None, pivots=None) -> CanonicalForm:
     """The canonical form of ``fgm`` by GEROME-B (Algorithm 1).
 
     ``pivots`` overrides the preferred pivot order (a sequence of (equation, variable) pairs).
     Returns a :class:`CanonicalForm` with ``method="gerome-b"`` and the pivots used.
     """
-    inputs = check_inputs(inputs)
+    inputs = check_inputs(inputs, fgm.actuation)
     dependent, independent = split_columns(fgm, inputs)
     rows, cols = fgm.rows.names, fgm.cols.names
     blocks: dict[tuple[str, str], np.ndarray | None] = {}
@@ -139,7 +133,7 @@ def gerome_b(fgm: FGM, *, inputs=DEFAULT_INPUTS, pivots=None) -> CanonicalForm:
         for v in cols:
             b = np.array(fgm.block(e, v))
             blocks[e, v] = b if np.any(b) else None
-    prefs = tuple(pivots) if pivots is not None else pivot_preferences(inputs)
+    prefs = tuple(pivots) if pivots is not None else pivot_order(fgm.actuation, inputs)
     used = eliminate(blocks, rows, cols, dependent.names, prefs, NumericBlocks)
     row_of = {v: e for e, v in used}
     phi_i = np.zeros((dependent.total, independent.total))

@@ -2,7 +2,11 @@
 
 Array names: ``G, J, Kc, Kq, Ks`` (required), ``S`` (default identity: fully actuated),
 ``Qj, Uj, Ug, Sigma`` (default zero) and ``contact_sizes`` (c_i per contact, needed for
-per-contact stiffness blocks; default one block). Stiffnesses may be stored as a scalar, a
+per-contact stiffness blocks; default one block). Another actuation chain is named by a string
+array ``actuation`` (e.g. ``"compliant_joints,adaptive_synergy"``; default the soft synergy)
+and brings its own parameters instead of ``Kq, Ks, S, Sigma``: ``R, Kt`` (required) and ``Ke``
+for an adaptive synergy, ``Kq`` for compliant joints, ``Ks`` for a compliant synergy, ``S``
+and ``Sigma`` for a hard synergy (see :mod:`graspkit.actuation`). Stiffnesses may be stored as a scalar, a
 vector (diagonal, or one value per contact), a (ncontacts, c_i, c_i) stack or a full matrix.
 ``.npz`` files are read with ``allow_pickle=False``: an array of Python objects is refused,
 never unpickled.
@@ -22,15 +26,18 @@ from pathlib import Path
 
 import numpy as np
 
+from .actuation import actuation
 from .errors import InputError, MatrixFileError
 from .model import GraspModel
 
 __all__ = ["REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
 
 REQUIRED = ("G", "J", "Kc", "Kq", "Ks")
-OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes")
+OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes", "R", "Kt", "Ke", "actuation")
 SUFFIXES = (".npz", ".mat")
-_STIFFNESS = ("Kc", "Kq", "Ks")
+_STIFFNESS = ("Kc", "Kq", "Ks", "Kt", "Ke")
+#: parameters an actuation chain cannot do without (the others have defaults)
+_REQUIRED_BY = {"Kq": "Kq", "Ks": "Ks", "R": "R", "Kt": "Kt"}
 #: file name -> graspkit name, per naming convention
 NAME_SETS = {
     "graspkit": {n: n for n in REQUIRED + OPTIONAL},
@@ -66,7 +73,7 @@ def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
     for key, value in data.items():
         if key.startswith("__"):
             continue
-        if not isinstance(value, np.ndarray) or value.dtype.kind not in "biuf":
+        if not isinstance(value, np.ndarray) or value.dtype.kind not in ("biufU" if key == "actuation" else "biuf"):
             raise MatrixFileError(f"{path}: variable {key!r} is not a numeric array (MATLAB class {type(value).__name__})")
         out[key] = value
     return out
@@ -79,7 +86,7 @@ def _plain(data, key: str, path: Path) -> np.ndarray:
         raise MatrixFileError(
             f"{path}: array {key!r} holds Python objects; graspkit reads numeric arrays only and never unpickles"
         ) from None
-    if array.dtype.kind not in "biuf":
+    if array.dtype.kind not in ("biufU" if key == "actuation" else "biuf"):
         raise MatrixFileError(f"{path}: array {key!r} has dtype {array.dtype}; expected a numeric array")
     return array
 
@@ -102,20 +109,31 @@ def load_matrix_file(path: str | Path, *, names: str = "graspkit", warn=None) ->
     raw = read_arrays(path)
     inverse = {ours: theirs for theirs, ours in mapping.items()}
     arrays = {mapping[k]: v for k, v in raw.items() if k in mapping}
-    missing = [inverse[n] for n in REQUIRED if n not in arrays]
+    chain = "soft_synergy"
+    if "actuation" in arrays:
+        value = arrays.pop("actuation")
+        if value.dtype.kind != "U" or value.size != 1:
+            raise MatrixFileError(f"{path}: array 'actuation' must be one string of part names separated by commas")
+        chain = [p.strip() for p in str(value.ravel()[0]).split(",") if p.strip()]
+    try:
+        act = actuation(chain)
+    except InputError as exc:
+        raise MatrixFileError(f"{path}: array 'actuation': {exc}") from None
+    required = ("G", "J", "Kc", *(n for n in act.parameters if n in _REQUIRED_BY))
+    missing = [inverse.get(n, n) for n in required if n not in arrays]
     if missing:
         optional = [inverse[n] for n in OPTIONAL if n in inverse]
         raise MatrixFileError(
-            f"{path}: missing array(s) {', '.join(missing)}; a matrix file ({names} names) holds "
-            f"{', '.join(inverse[n] for n in REQUIRED)} and optionally {', '.join(optional)} "
+            f"{path}: missing array(s) {', '.join(missing)}; a matrix file ({names} names) for the actuation "
+            f"{act.describe()} holds {', '.join(inverse.get(n, n) for n in required)} and optionally {', '.join(optional)} "
             f"(found: {', '.join(sorted(raw)) or 'none'})"
         )
     ignored = sorted(set(raw) - set(mapping))
     if ignored and warn is not None:
         warn(f"{path}: ignored array(s) {', '.join(ignored)} (known {names} names: {', '.join(mapping)})")
-    kwargs = {}
+    kwargs: dict = {"actuation": act}
     for name in REQUIRED + OPTIONAL:
-        if name not in arrays:
+        if name not in arrays or name == "actuation":
             continue
         value = arrays[name]
         if name in _STIFFNESS:

@@ -15,7 +15,15 @@ Qj        (#q, #q)           d(J^T fc)/dq at constant fc (eq. 8)
 Uj        (#q, #w)           d(J^T fc)/du at constant fc (eq. 8)
 Ug        (#w, #w)           d(G fc)/du at constant fc (eq. 2)
 Sigma     (#sigma, #sigma)   d(S^T tau)/dsigma (eq. 12)
+R         (#sigma, #q)       tendon matrix of an adaptive synergy: tendon lengths R q
+Kt        (#sigma, #sigma)   tendon series stiffness of an adaptive synergy
+Ke        (#q, #q)           return springs of an adaptive synergy's joints (default zero)
 ========  =================  ===============================================================
+
+``actuation`` names the chain of actuation parts (:mod:`graspkit.actuation`; default the
+paper's soft synergy). Each part needs its parameters and no others: compliant joints K_q, a
+hard synergy S (default identity) and Sigma (default zero), a compliant synergy K_sigma, an
+adaptive synergy R, K_t and K_e.
 
 Every check happens once, here, at the boundary; the algebra downstream trusts the model.
 """
@@ -27,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .actuation import PARAMETERS, PART_PARAMETERS, Actuation, actuation
 from .errors import InputError, ShapeError
 from .stiffness import as_stiffness
 
@@ -65,7 +74,7 @@ class GraspModel:
     G: np.ndarray
     J: np.ndarray
     Kc: object
-    Kq: object
+    Kq: object = None
     Ks: object = None
     S: np.ndarray | None = None
     Qj: np.ndarray | None = None
@@ -73,7 +82,13 @@ class GraspModel:
     Ug: np.ndarray | None = None
     Sigma: np.ndarray | None = None
     contact_sizes: Sequence[int] | None = None
+    R: np.ndarray | None = None
+    Kt: object = None
+    Ke: object = None
+    actuation: Actuation | Sequence[str] | str = "soft_synergy"
     sizes: dict = field(init=False, repr=False, compare=False)
+    #: the numbers behind the size keys of :data:`graspkit.actuation.PARAMETERS`
+    size_of: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -89,6 +104,52 @@ class GraspModel:
             raise ShapeError(f"G {G.shape} and J {J.shape} must be non-empty (#w, c, #q > 0)")
         set_("G", _array(G, "G", (nw, c), "(#w, c)"))
         set_("J", _array(J, "J", (c, nq), f"(c, #q) with c = {c} from G's columns"))
+        act = actuation(self.actuation)
+        set_("actuation", act)
+        chain = " -> ".join(act.parts)
+        for name in ("Kq", "Ks", "S", "Sigma", "R", "Kt", "Ke"):
+            if getattr(self, name) is not None and name not in act.parameters:
+                owner = next(p for p, names in PART_PARAMETERS.items() if name in names)
+                raise InputError(f"{name} is given, but the actuation {chain} has no {owner} (the part that uses {name})")
+        if "S" in act.parameters:
+            ns = self._synergy(nq)
+        elif "R" in act.parameters:
+            ns = self._tendons(nq)
+        else:
+            ns = nq
+
+        sizes_c = [c] if self.contact_sizes is None else [int(s) for s in self.contact_sizes]
+        if any(s <= 0 for s in sizes_c) or sum(sizes_c) != c:
+            raise ShapeError(
+                f"contact_sizes {list(sizes_c)} must be positive and add up to c = {c} (G's columns)"
+            )
+        set_("contact_sizes", tuple(sizes_c))
+        set_("Kc", as_stiffness(self.Kc, name="Kc", block_sizes=sizes_c))
+        required = {"Kq": ("the joint stiffness K_q", nq), "Ks": ("the synergy stiffness K_sigma", ns),
+                    "Kt": ("the tendon stiffness K_t", ns)}
+        for name, (what, n) in required.items():
+            if name in act.parameters:
+                if getattr(self, name) is None:
+                    raise InputError(f"{name} ({what}) is required by the actuation {chain}: a scalar, a diagonal or a matrix")
+                set_(name, as_stiffness(getattr(self, name), name=name, block_sizes=[1] * n))
+        if "Ke" in act.parameters:
+            value = np.zeros((nq, nq)) if self.Ke is None else self.Ke
+            set_("Ke", as_stiffness(value, name="Ke", block_sizes=[1] * nq, allow_zero=True))
+        for name, shape, meaning in (
+            ("Qj", (nq, nq), "(#q, #q)"),
+            ("Uj", (nq, nw), "(#q, #w)"),
+            ("Ug", (nw, nw), "(#w, #w)"),
+            ("Sigma", (ns, ns), "(#sigma, #sigma)"),
+        ):
+            if name == "Sigma" and name not in act.parameters:
+                continue
+            value = getattr(self, name)
+            set_(name, _array(np.zeros(shape) if value is None else value, name, shape, meaning))
+        size_of = {"fc": c, "q": nq, "w": nw, "sigma": ns}
+        set_("size_of", size_of)
+        set_("sizes", {v: size_of[k] for v, k in act.variables})
+
+    def _synergy(self, nq: int) -> int:
         if self.S is None:
             S = np.eye(nq)
         else:
@@ -108,28 +169,24 @@ class GraspModel:
             raise ShapeError(
                 f"S has {ns} synergies for {nq} joints; expected #sigma <= #q (use S = I for a fully actuated hand)"
             )
-        set_("S", _array(S, "S", (nq, ns), "(#q, #sigma)"))
+        object.__setattr__(self, "S", _array(S, "S", (nq, ns), "(#q, #sigma)"))
+        return ns
 
-        sizes_c = [c] if self.contact_sizes is None else [int(s) for s in self.contact_sizes]
-        if any(s <= 0 for s in sizes_c) or sum(sizes_c) != c:
-            raise ShapeError(
-                f"contact_sizes {list(sizes_c)} must be positive and add up to c = {c} (G's columns)"
-            )
-        set_("contact_sizes", tuple(sizes_c))
-        set_("Kc", as_stiffness(self.Kc, name="Kc", block_sizes=sizes_c))
-        set_("Kq", as_stiffness(self.Kq, name="Kq", block_sizes=[1] * nq))
-        if self.Ks is None:
-            raise InputError("Ks (the synergy stiffness K_sigma) is required: a scalar, a diagonal or a matrix")
-        set_("Ks", as_stiffness(self.Ks, name="Ks", block_sizes=[1] * ns))
-        for name, shape, meaning in (
-            ("Qj", (nq, nq), "(#q, #q)"),
-            ("Uj", (nq, nw), "(#q, #w)"),
-            ("Ug", (nw, nw), "(#w, #w)"),
-            ("Sigma", (ns, ns), "(#sigma, #sigma)"),
-        ):
-            value = getattr(self, name)
-            set_(name, _array(np.zeros(shape) if value is None else value, name, shape, meaning))
-        set_("sizes", {"fc": c, "tau": nq, "eta": ns, "u": nw, "q": nq, "sigma": ns, "w": nw, "sigma_r": ns})
+    def _tendons(self, nq: int) -> int:
+        if self.R is None:
+            raise InputError("R (the tendon matrix, one row of joint coefficients per tendon) is required by an adaptive synergy")
+        R = np.asarray(self.R, dtype=float) if _numeric(self.R) else None
+        if R is None or R.ndim not in (1, 2):
+            raise ShapeError(f"R must be a matrix of shape (#tendons, #q) with #q = {nq}; got {_describe(self.R)}")
+        R = R.reshape(1, -1) if R.ndim == 1 else R
+        if R.shape[1] != nq or R.shape[0] == 0:
+            raise ShapeError(f"R has shape {R.shape}; expected (#tendons, #q) with #q = {nq} columns, one per hand joint")
+        object.__setattr__(self, "R", _array(R, "R", R.shape, "(#tendons, #q)"))
+        return R.shape[0]
+
+    def parameters(self) -> dict[str, np.ndarray]:
+        """The matrices the actuation's equations use, by model attribute."""
+        return {n: getattr(self, n) for n in self.actuation.parameters}
 
     @property
     def n_contacts(self) -> int:
@@ -137,9 +194,9 @@ class GraspModel:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The model's matrices by name (what a matrix file holds)."""
-        names = ("G", "J", "S", "Kc", "Kq", "Ks", "Qj", "Uj", "Ug", "Sigma")
-        out = {n: np.asarray(getattr(self, n)) for n in names}
+        out = {n: np.asarray(v) for n, v in self.parameters().items()}
         out["contact_sizes"] = np.asarray(self.contact_sizes, dtype=int)
+        out["actuation"] = np.asarray(",".join(self.actuation.parts))
         return out
 
 

@@ -28,11 +28,12 @@ _SYMMETRY_RTOL = 1e-9
 _DEFINITENESS_RTOL = 1e-12
 
 
-def as_stiffness(value, *, name: str, block_sizes: Sequence[int]) -> np.ndarray:
+def as_stiffness(value, *, name: str, block_sizes: Sequence[int], allow_zero: bool = False) -> np.ndarray:
     """Return the n x n stiffness matrix described by ``value``.
 
     ``block_sizes`` partitions n = sum(block_sizes) (per-contact sizes c_i for K_c; all ones
-    for K_q and K_sigma). ``name`` is used in error messages.
+    for K_q and K_sigma). ``name`` is used in error messages. ``allow_zero`` accepts positive
+    semidefinite matrices (springs that may be absent, like an adaptive synergy's K_e).
     """
     sizes = [int(s) for s in block_sizes]
     n = sum(sizes)
@@ -44,17 +45,19 @@ def as_stiffness(value, *, name: str, block_sizes: Sequence[int]) -> np.ndarray:
     if not np.all(np.isfinite(matrix)):
         raise StiffnessError(f"{name} has non-finite entries (nan or inf); expected finite values")
     scale = float(np.max(np.abs(matrix))) if matrix.size else 0.0
-    if n and scale == 0.0:
+    if n and scale == 0.0 and not allow_zero:
         raise StiffnessError(f"{name} is zero; a stiffness must be positive definite")
     if n and np.max(np.abs(matrix - matrix.T)) > _SYMMETRY_RTOL * scale:
         raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
-    if n:
+    if n and scale > 0.0:
         eig = np.linalg.eigvalsh(0.5 * (matrix + matrix.T))
-        if eig[0] <= _DEFINITENESS_RTOL * max(eig[-1], 0.0):
+        floor = -_DEFINITENESS_RTOL * eig[-1] if allow_zero else _DEFINITENESS_RTOL * max(eig[-1], 0.0)
+        if eig[0] < floor or (not allow_zero and eig[0] == floor):
             kind = "negative" if eig[0] < 0 else "singular"
             raise StiffnessError(
-                f"{name} is {kind} (smallest eigenvalue {eig[0]:.3g}); "
-                "a stiffness must be positive definite (every spring has a positive stiffness)"
+                f"{name} is {kind} (smallest eigenvalue {eig[0]:.3g}); a stiffness must be positive "
+                + ("semidefinite (no spring has a negative stiffness)" if allow_zero
+                   else "definite (every spring has a positive stiffness)")
             )
     matrix = np.ascontiguousarray(matrix, dtype=float)
     matrix.setflags(write=False)

@@ -148,7 +148,10 @@ def test_save_and_load_round_trip_refuses_overwrite(tmp_path):
     for suffix in (".npz", ".mat"):
         path = save_matrix_file(tmp_path / f"m{suffix}", model)
         back = load_matrix_file(path)
+        assert back.actuation == model.actuation
         for name, value in model.arrays().items():
+            if name == "actuation":
+                continue
             np.testing.assert_allclose(np.asarray(getattr(back, name) if name != "contact_sizes" else back.contact_sizes), value)
         with pytest.raises(Exception, match="refusing to overwrite"):
             save_matrix_file(path, model)
