@@ -2,7 +2,9 @@
 
 Algorithm 1 runs on the FGM of eq. (14) with non-commuting block symbols (sympy matrix
 symbols of symbolic sizes c, #q, #sigma, #w): G, J, K_c, Q_j, U_j, U_g, K_q, S, Sigma and
-K_sigma. It is the same elimination as the numeric GEROME-B (:func:`graspkit.gerome.eliminate`),
+K_sigma; or on the FGM of another actuation chain (:mod:`graspkit.actuation`), whose
+equations are the same recipes the numeric FGM is assembled from (an adaptive synergy brings
+R, K_t and K_e, with #sigma its tendons). It is the same elimination as the numeric GEROME-B (:func:`graspkit.gerome.eliminate`),
 with Delta = Phi_hh^-1 kept as a symbolic inverse. A block is a valid pivot (Definition 1) when
 it is square and not structurally zero; the stiffnesses, and the Schur complements the
 elimination meets, are taken to be invertible, as they are for a grasp with a canonical form.
@@ -18,53 +20,50 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .canonical import DEFAULT_INPUTS, check_inputs
-from .fgm import EQUATIONS, VARIABLES
-from .gerome import eliminate, pivot_preferences
+from .actuation import PARAMETERS, actuation, pivot_order
+from .canonical import check_inputs
+from .gerome import eliminate
 
 __all__ = ["SYMBOLS", "symbols", "symbolic_fgm", "SymbolicCanonical", "symbolic_gerome_b", "evaluate"]
 
 #: the names of the block symbols, as printed
-SYMBOLS = ("G", "J", "K_c", "Q_j", "U_j", "U_g", "K_q", "S", "Sigma", "K_sigma")
+SYMBOLS = tuple(symbol for symbol, _, _ in PARAMETERS.values())
 
 
-def symbols():
-    """(sizes, blocks): the size symbols by variable and the block symbols by name."""
+def symbols(act=None):
+    """(sizes, blocks): the size symbols by variable and the block symbols by printed name
+    (every parameter of :data:`graspkit.actuation.PARAMETERS`)."""
     import sympy as sp
 
-    c, q, s, w = sp.symbols("c n_q n_sigma n_w", integer=True, positive=True)
-    sizes = {"fc": c, "tau": q, "eta": s, "u": w, "q": q, "sigma": s, "w": w, "sigma_r": s}
-    M = sp.MatrixSymbol
-    blocks = {
-        "G": M("G", w, c), "J": M("J", c, q), "K_c": M("K_c", c, c), "Q_j": M("Q_j", q, q),
-        "U_j": M("U_j", q, w), "U_g": M("U_g", w, w), "K_q": M("K_q", q, q), "S": M("S", q, s),
-        "Sigma": M("Sigma", s, s), "K_sigma": M("K_sigma", s, s),
-    }
+    act = actuation(act) if act is not None else actuation()
+    keys = _size_keys()
+    sizes = {v: keys[k] for v, k in act.variables}
+    blocks = {symbol: sp.MatrixSymbol(symbol, keys[r], keys[c]) for symbol, (r, c), _ in PARAMETERS.values()}
     return sizes, blocks
 
 
-def symbolic_fgm():
-    """Eq. (14) as a table {(equation, variable): block expression or None (zero)}."""
+def _size_keys():
     import sympy as sp
 
-    sizes, b = symbols()
-    I = sp.Identity  # noqa: E741 - the paper's symbol
-    G, J, Kc, Kq, Ks, S = b["G"], b["J"], b["K_c"], b["K_q"], b["K_sigma"], b["S"]
-    table = {(e, v): None for e in EQUATIONS for v in VARIABLES}
-    entries = {
-        ("object_equilibrium", "fc"): G, ("object_equilibrium", "u"): b["U_g"],
-        ("object_equilibrium", "w"): I(sizes["w"]),
-        ("hand_equilibrium", "fc"): -J.T, ("hand_equilibrium", "tau"): I(sizes["q"]),
-        ("hand_equilibrium", "u"): -b["U_j"], ("hand_equilibrium", "q"): -b["Q_j"],
-        ("contact_law", "fc"): I(sizes["fc"]), ("contact_law", "u"): Kc * G.T, ("contact_law", "q"): -Kc * J,
-        ("joint_elasticity", "tau"): I(sizes["q"]), ("joint_elasticity", "q"): Kq,
-        ("joint_elasticity", "sigma"): -Kq * S,
-        ("synergy_equilibrium", "tau"): -S.T, ("synergy_equilibrium", "eta"): I(sizes["sigma"]),
-        ("synergy_equilibrium", "sigma"): -b["Sigma"],
-        ("synergy_elasticity", "eta"): I(sizes["sigma"]), ("synergy_elasticity", "sigma"): Ks,
-        ("synergy_elasticity", "sigma_r"): -Ks,
-    }
-    table.update(entries)
+    return dict(zip(("fc", "q", "sigma", "w"), sp.symbols("c n_q n_sigma n_w", integer=True, positive=True)))
+
+
+def symbolic_fgm(act=None):
+    """The FGM (eq. 14 by default, or that of the actuation chain ``act``) as a table
+    {(equation, variable): block expression or None (zero)}."""
+    import sympy as sp
+
+    act = actuation(act) if act is not None else actuation()
+    _, blocks = symbols(act)
+    params = {name: blocks[symbol] for name, (symbol, _, _) in PARAMETERS.items()}
+    keys = _size_keys()
+    eye = lambda key: sp.Identity(keys[key])  # noqa: E731
+    table = {(e, v): None for e in act.equation_names for v in act.variable_names}
+    for e in act.equations:
+        for variable, recipe in e.terms:
+            term = recipe(params, eye)
+            old = table[e.name, variable]
+            table[e.name, variable] = term if old is None else (old + term).doit()
     return table
 
 
@@ -113,6 +112,7 @@ class SymbolicCanonical:
     W: dict
     R: dict
     pivots: tuple[tuple[str, str], ...]
+    actuation: tuple[str, ...] = ()
 
     def text(self, *, latex: bool = False) -> dict:
         import sympy as sp
@@ -127,20 +127,22 @@ class SymbolicCanonical:
 
     @property
     def grasp_compliance(self):
-        """C_g = -W_u (for the inputs dw, dsigma_r)."""
+        """C_g = -W_u (for the inputs dw and the reference)."""
         return (-self.W["u"]).doit()
 
 
-def symbolic_gerome_b(*, inputs=DEFAULT_INPUTS, pivots=None) -> SymbolicCanonical:
-    """Algorithm 1 on the symbolic FGM; the pivots follow Definition 1 (see the module doc)."""
+def symbolic_gerome_b(*, inputs=None, pivots=None, actuation_parts=None) -> SymbolicCanonical:
+    """Algorithm 1 on the symbolic FGM of the actuation chain ``actuation_parts`` (default: the
+    soft synergy); the pivots follow Definition 1 (see the module doc)."""
     import sympy as sp
 
-    inputs = check_inputs(inputs)
-    sizes, _ = symbols()
-    blocks = symbolic_fgm()
-    dependent = tuple(v for v in VARIABLES if v not in inputs)
-    prefs = tuple(pivots) if pivots is not None else pivot_preferences(inputs)
-    used = eliminate(blocks, EQUATIONS, VARIABLES, dependent, prefs, SymbolicBlocks)
+    act = actuation(actuation_parts) if actuation_parts is not None else actuation()
+    inputs = check_inputs(inputs, act)
+    sizes, _ = symbols(act)
+    blocks = symbolic_fgm(act)
+    dependent = tuple(v for v in act.variable_names if v not in inputs)
+    prefs = tuple(pivots) if pivots is not None else pivot_order(act, inputs)
+    used = eliminate(blocks, act.equation_names, act.variable_names, dependent, prefs, SymbolicBlocks)
     row_of = {v: e for e, v in used}
 
     def block(x, i):
@@ -149,7 +151,7 @@ def symbolic_gerome_b(*, inputs=DEFAULT_INPUTS, pivots=None) -> SymbolicCanonica
 
     W = {x: block(x, inputs[0]) for x in dependent}
     R = {x: block(x, inputs[1]) for x in dependent}
-    return SymbolicCanonical(inputs, W, R, tuple(used))
+    return SymbolicCanonical(inputs, W, R, tuple(used), act.parts)
 
 
 def evaluate(expr, values: dict, sizes: dict | None = None) -> np.ndarray:
