@@ -167,7 +167,7 @@ def cmd_analyze(args) -> int:
 
         grasp = load_grasp(args.file, progress=_progress)
         given = values or dict(grasp.spec.inputs.values)
-        inputs = grasp.spec.inputs.inputs
+        inputs = grasp.inputs
         result = analyze(grasp.model, inputs=inputs, values=given, extra=grasp.extra(matrices=args.matrices), **options)
     else:
         from .matrixfile import load_matrix_file

@@ -5,6 +5,12 @@ detected contacts into material points with frames and contact models, sets the 
 (given, zero, or measured with ``mj_contactForce`` and rotated into graspkit's frames), extracts
 G, J, Q_j, U_j, U_g, and assembles a :class:`~graspkit.model.GraspModel` whose stiffnesses
 come from the spec or, where it is silent, from the MJCF (each source reported).
+
+The actuation chain is the spec's ``[actuation] parts``, else the coupling the MJCF defines
+(:mod:`graspkit.couplings`), else the paper's soft synergy; each part's matrices come from the
+spec where it gives them, else from the MJCF. A configuration-dependent synergy (a spec's
+``synergy.function``, or non-linear MJCF joint couplings) gives Sigma = d(S^T tau)/dsigma at
+the reference torque tau0 = J^T fc.
 """
 
 from __future__ import annotations
@@ -13,15 +19,20 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import importlib.util
+
 import mujoco
 import numpy as np
 
+from .actuation import SOFT_SYNERGY, actuation
 from .contacts import ContactInfo, contact_frame
-from .errors import InputError, SpecError
+from .couplings import Coupling, mjcf_coupling, position_kp
+from .errors import InputError, SceneError, SpecError
 from .extraction import Extraction, Kinematics, MaterialContact, extract, material_contacts
 from .model import GraspModel
 from .scene import Scene, load_scene, normal_stiffness, pair_wrench
 from .spec import GraspSpec, load_spec
+from .synergy import SynergyMap
 
 __all__ = ["Grasp", "load_grasp"]
 
@@ -41,10 +52,16 @@ class Grasp:
     notes: tuple[str, ...] = ()
     scene: Scene | None = field(default=None, repr=False, compare=False)
     material: tuple[MaterialContact, ...] = field(default=(), repr=False, compare=False)
+    #: the synergy map psi(sigma) of a hard synergy (constant S unless configuration-dependent)
+    synergy: SynergyMap | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def inputs(self) -> tuple[str, str]:
+        """The spec's input choice for this grasp's actuation chain."""
+        return self.spec.inputs.resolve(self.model.actuation)
 
     def matrices(self) -> dict[str, np.ndarray]:
-        m = self.model
-        return {n: np.asarray(getattr(m, n)) for n in ("G", "J", "Qj", "Uj", "Ug", "Kc", "Kq", "Ks", "S")}
+        return {n: np.asarray(v) for n, v in self.model.parameters().items()}
 
     def report_lines(self) -> list[str]:
         lines = [f"scene: {self.spec.mjcf} (object {self.spec.object!r}, {'planar' if self.spec.planar else 'spatial'})"]
@@ -74,7 +91,8 @@ class Grasp:
             "contacts": [c.to_dict() for c in self.contacts],
             "joints": list(self.joints),
             "reference_wrench": self.w0.tolist(),
-            "stiffness_sources": dict(self.sources),
+            "stiffness_sources": {k: v for k, v in self.sources.items() if k != "actuation"},
+            "actuation_source": self.sources.get("actuation"),
             "conventions": {"jacobian": self.spec.conventions.jacobian, "wrench": self.spec.conventions.wrench},
             "extraction": self.extraction.certificate(),
             "notes": list(self.notes),
@@ -108,22 +126,9 @@ def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] 
     )
     sources: dict[str, str] = {}
     Kc = _kc(spec, scene, material, sources)
-    Kq = _kq(spec, scene, sources)
-    if spec.stiffness.ks is None:
-        raise SpecError(
-            f"{spec.path}: stiffness.ks (the synergy stiffness K_sigma) is missing; no MJCF element states it. "
-            "Give a number, a diagonal or a matrix"
-        )
-    sources["Ks"] = "from the spec"
-    nq = len(scene.hand_joints)
-    S = spec.S
-    if S is not None and S.shape[0] != nq:
-        raise SpecError(
-            f"{spec.path}: synergy.S has {S.shape[0]} rows; expected one per hand joint ({nq}: {', '.join(scene.hand_joint_names)})"
-        )
+    params, synergy = _actuation(spec, scene, ex.J.T @ fc, sources, notes)
     try:
-        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, S=S, Kc=Kc, Kq=Kq, Ks=spec.stiffness.ks,
-                           contact_sizes=sizes)
+        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, Kc=Kc, contact_sizes=sizes, **params)
     except InputError as exc:
         raise SpecError(f"{spec.path}: {exc}") from None
     w0 = -ex.G @ fc
@@ -145,7 +150,147 @@ def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] 
         )
         for i, (c, frame, name, f) in enumerate(zip(scene.contacts, frames, models, fc_blocks))
     )
-    return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene, tuple(material))
+    return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene,
+                 tuple(material), synergy)
+
+
+def _actuation(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, notes: list) -> tuple[dict, SynergyMap | None]:
+    """The actuation chain and its matrices (GraspModel keyword arguments), and the synergy map."""
+    where = f"{spec.path}: "
+    try:
+        coupling = mjcf_coupling(scene.model, scene.hand_joints, scene.qpos_ref, where=where)
+    except SceneError as exc:
+        if spec.actuation.parts is None:
+            raise
+        coupling = None
+        notes.append(f"the MJCF's couplings are not read ({exc}); the spec states the chain")
+    if spec.actuation.parts is not None:
+        parts = spec.actuation.parts
+        sources["actuation"] = "from the spec"
+    elif coupling is not None:
+        parts = coupling.parts
+        sources["actuation"] = f"from {coupling.source}"
+    else:
+        parts = SOFT_SYNERGY
+        sources["actuation"] = "the soft synergy (default: the MJCF defines no coupling)"
+    act = actuation(parts)
+    if coupling is not None and coupling.parts != act.parts:
+        coupling = None  # the spec chose another chain: the MJCF's matrices do not belong to it
+    if coupling is not None:
+        notes.extend(coupling.notes)
+    nq = len(scene.hand_joints)
+    joints = ", ".join(scene.hand_joint_names)
+    params: dict = {"actuation": act}
+    synergy = None
+    if "Kq" in act.parameters:
+        params["Kq"] = _kq(spec, scene, sources)
+    if "S" in act.parameters:
+        synergy = _synergy(spec, coupling, nq, joints, sources)
+        params["S"] = synergy.matrix() if synergy is not None else None
+        if synergy is not None:
+            Sigma, err = synergy.sigma_term(tau0)
+            params["Sigma"] = Sigma
+            if np.any(Sigma):
+                notes.append(f"configuration-dependent synergy: Sigma = d(S^T tau)/dsigma at tau0 = J^T fc "
+                             f"(error estimate {err:.1e})")
+    if "Ks" in act.parameters:
+        if spec.stiffness.ks is not None:
+            params["Ks"], sources["Ks"] = spec.stiffness.ks, "from the spec"
+        elif coupling is not None and coupling.Ks is not None:
+            params["Ks"] = coupling.Ks
+            sources["Ks"] = f"from the MJCF position-actuator kp of the synergy joints {', '.join(coupling.names)}"
+        else:
+            raise SpecError(
+                f"{spec.path}: stiffness.ks (the synergy stiffness K_sigma) is missing; no MJCF element states it "
+                "(position actuators on the synergy joints of joint equality couplings would). Give a number, a "
+                "diagonal or a matrix"
+            )
+    if "R" in act.parameters:
+        R = spec.actuation.R if spec.actuation.R is not None else (coupling.R if coupling is not None else None)
+        if R is None:
+            raise SpecError(f"{spec.path}: tendon.R is missing and the MJCF has no position-actuated fixed tendons over "
+                            f"the hand joints ({joints}); give [tendon] R, one row of joint coefficients per tendon")
+        if R.shape[1] != nq:
+            raise SpecError(f"{spec.path}: tendon.R has {R.shape[1]} columns; expected one per hand joint ({nq}: {joints})")
+        params["R"] = R
+        sources["R"] = "from the spec" if spec.actuation.R is not None else f"from {coupling.source}"
+        for key, what in (("Kt", "kt"), ("Ke", "ke")):
+            value = getattr(spec.stiffness, what)
+            if value is not None:
+                params[key], sources[key] = value, "from the spec"
+            elif coupling is not None:
+                params[key] = getattr(coupling, key)
+                sources[key] = ("from the MJCF tendon actuators' kp" if key == "Kt" else "from the MJCF joint stiffness")
+            elif key == "Kt":
+                kp = [position_kp(scene.model, mujoco.mjtTrn.mjTRN_TENDON, t) for t in range(scene.model.ntendon)]
+                raise SpecError(f"{spec.path}: stiffness.kt (the tendon series stiffness) is missing"
+                                + ("" if any(kp) else " and the MJCF has no position actuator on a tendon"))
+            else:
+                params[key] = None
+                sources[key] = "zero (no return springs)"
+    unused = [name for name, given in (("ks", spec.stiffness.ks), ("kq", spec.stiffness.kq), ("kt", spec.stiffness.kt),
+                                       ("ke", spec.stiffness.ke)) if given is not None
+              and {"ks": "Ks", "kq": "Kq", "kt": "Kt", "ke": "Ke"}[name] not in act.parameters]
+    if unused:
+        owners = {"ks": "compliant_synergy", "kq": "compliant_joints", "kt": "adaptive_synergy", "ke": "adaptive_synergy"}
+        raise SpecError(
+            f"{spec.path}: stiffness.{', stiffness.'.join(unused)} given, but the actuation {act.describe()} has no "
+            + ", ".join(sorted({owners[u] for u in unused}))
+        )
+    return params, synergy
+
+
+def _synergy(spec, coupling: Coupling | None, nq: int, joints: str, sources: dict) -> SynergyMap | None:
+    S = spec.actuation.S
+    if S is not None:
+        if S.shape[0] != nq:
+            raise SpecError(
+                f"{spec.path}: synergy.S has {S.shape[0]} rows; expected one per hand joint ({nq}: {joints})"
+            )
+        sources["S"] = "from the spec"
+        return SynergyMap.constant(S)
+    if spec.actuation.function is not None:
+        synergy = _load_function(spec, nq)
+        sources["S"] = f"from the spec's synergy.function {spec.actuation.function} at the reference"
+        return synergy
+    if coupling is not None and coupling.synergy is not None:
+        sources["S"] = f"from {coupling.source}"
+        return coupling.synergy
+    sources["S"] = "identity (default)"
+    return SynergyMap.constant(np.eye(nq))
+
+
+def _load_function(spec, nq: int) -> SynergyMap:
+    file, _, name = spec.actuation.function.partition(":")
+    path = Path(file) if Path(file).is_absolute() else spec.path.parent / file
+    key = f"{spec.path}: synergy.function {spec.actuation.function!r}"
+    if not path.is_file():
+        raise SpecError(f"{key}: no such file {path}")
+    module_spec = importlib.util.spec_from_file_location(f"graspkit_synergy_{path.stem}", path)
+    module = importlib.util.module_from_spec(module_spec)
+    try:
+        module_spec.loader.exec_module(module)
+    except Exception as exc:
+        raise SpecError(f"{key}: {path} failed to load ({type(exc).__name__}: {exc})") from None
+    function = getattr(module, name, None)
+    if not callable(function):
+        found = [n for n in dir(module) if callable(getattr(module, n)) and not n.startswith("_")]
+        raise SpecError(f"{key}: {path.name} has no function {name!r}; it has {', '.join(found) or 'none'}")
+    probe = None
+    for n in range(1, nq + 1):  # the number of synergies: the function's columns at the reference
+        try:
+            probe = np.asarray(function(np.zeros(n)), dtype=float)
+        except Exception:
+            continue
+        if probe.ndim in (1, 2) and (probe.reshape(nq, -1).shape[1] if probe.size % nq == 0 else -1) == n:
+            break
+        probe = None
+    if probe is None:
+        raise SpecError(f"{key}: the function must take dsigma (#sigma,) and return S, (#q, #sigma) with #q = {nq}")
+    try:
+        return SynergyMap(function, probe.reshape(nq, -1).shape[1], name=spec.actuation.function)
+    except InputError as exc:
+        raise SpecError(f"{key}: {exc}") from None
 
 
 def _contact_models(spec: GraspSpec, scene: Scene) -> list[str]:
@@ -223,16 +368,7 @@ def _kq(spec, scene, sources):
     m = scene.model
     values, how, missing = [], set(), []
     for j in scene.hand_joints:
-        kp = 0.0
-        for a in range(m.nu):
-            if (
-                m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-                and m.actuator_trnid[a, 0] == j
-                and m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
-                and m.actuator_gainprm[a, 0] > 0
-                and np.isclose(m.actuator_biasprm[a, 1], -m.actuator_gainprm[a, 0])
-            ):
-                kp += float(m.actuator_gainprm[a, 0] * m.actuator_gear[a, 0] ** 2)
+        kp = position_kp(m, mujoco.mjtTrn.mjTRN_JOINT, j)
         if kp > 0:
             values.append(kp)
             how.add("position-actuator kp")

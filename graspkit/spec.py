@@ -31,16 +31,34 @@ field is validated with a message that names it and its valid values. The format
                                  # (-K, -B): K / ((1 - d) A), d its impedance, A its efc_diagA
     kc_torsion = 0.1             # moment components, when kc comes from solref
     kq = 10.0                    # default: position-actuator kp, else joint stiffness
-    ks = 10.0                    # synergy stiffness K_sigma (required)
+    ks = 10.0                    # synergy stiffness K_sigma (default: the kp of the position
+                                 # actuators on the master joints of MJCF joint couplings)
+    kt = 100.0                   # tendon series stiffness (default: tendon actuators' kp)
+    ke = 0.1                     # return springs of an adaptive hand (default: joint stiffness)
+
+    [actuation]
+    parts = ["compliant_joints", "hard_synergy", "compliant_synergy"]
+                                 # the chain (graspkit.actuation); default: what the MJCF defines
+                                 # (position-actuated fixed tendons: adaptive_synergy; joint
+                                 # equality couplings: hard_synergy -> compliant_synergy), else
+                                 # the soft synergy
 
     [synergy]
-    S = [[...], ...]             # (#q, #sigma), rows in hand_joints order; default identity
+    S = [[...], ...]             # (#q, #sigma), rows in hand_joints order; default identity, or
+                                 # the MJCF's joint couplings
+    function = "file.py:name"    # a configuration-dependent synergy S(dsigma) (a Python function
+                                 # of the deviation from the reference, returning (#q, #sigma)):
+                                 # S = S(0), Sigma = d(S^T tau)/dsigma by central differences
+
+    [tendon]
+    R = [[...], ...]             # (#tendons, #q) tendon coefficients; default: the MJCF's
+                                 # position-actuated fixed tendons
 
     [inputs]
     wrench = "w"                 # "w" | "u" (footnote 5)
-    actuation = "sigma_r"        # "sigma_r" | "eta"
+    actuation = "reference"      # "reference" (e.g. sigma_r) | "force" (e.g. eta) | a name
     dw = [0, 0, 0]               # input values for the response (optional)
-    dsigma_r = [1.0]
+    dsigma_r = [1.0]             # (or deta, dq_r, dtau, dsigma: the chain's inputs)
 
     [conventions]
     jacobian = "material"        # "material" | "coincident" (SoftGrasp)
@@ -62,8 +80,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .actuation import actuation
 from .contacts import CONTACT_MODELS, FRAMES, PLANAR_MODELS
-from .errors import SpecError
+from .errors import InputError, SpecError
 
 __all__ = [
     "GraspSpec",
@@ -71,6 +90,7 @@ __all__ = [
     "ContactSpec",
     "PreloadSpec",
     "StiffnessSpec",
+    "ActuationSpec",
     "InputSpec",
     "ConventionSpec",
     "ExtractionSpec",
@@ -114,17 +134,32 @@ class StiffnessSpec:
     kc_torsion: float | None = None
     kq: object = None
     ks: object = None
+    kt: object = None
+    ke: object = None
+
+
+@dataclass(frozen=True)
+class ActuationSpec:
+    """The actuation chain (None: read from the MJCF), and the matrices the spec gives."""
+
+    parts: tuple[str, ...] | None = None
+    S: np.ndarray | None = None
+    function: str | None = None
+    R: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class InputSpec:
     wrench: str = "w"
-    actuation: str = "sigma_r"
+    #: the second input: "reference" (the chain's reference, e.g. dsigma_r), "force" (the
+    #: actuation force, e.g. deta), or a variable name
+    actuation: str = "reference"
     values: dict = field(default_factory=dict)
 
-    @property
-    def inputs(self) -> tuple[str, str]:
-        return self.wrench, self.actuation
+    def resolve(self, act) -> tuple[str, str]:
+        """The input pair for the actuation chain ``act`` (a :class:`graspkit.actuation.Actuation`)."""
+        second = {"reference": act.reference, "force": act.force}.get(self.actuation, self.actuation)
+        return self.wrench, second
 
 
 @dataclass(frozen=True)
@@ -152,7 +187,7 @@ class GraspSpec:
     contacts: ContactSpec = ContactSpec()
     preload: PreloadSpec = PreloadSpec()
     stiffness: StiffnessSpec = StiffnessSpec()
-    S: np.ndarray | None = None
+    actuation: ActuationSpec = ActuationSpec()
     inputs: InputSpec = InputSpec()
     conventions: ConventionSpec = ConventionSpec()
     extraction: ExtractionSpec = ExtractionSpec()
@@ -246,7 +281,8 @@ def load_spec(path: str | Path) -> GraspSpec:
 
 def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     path = Path(path)
-    sections = ("reference", "contacts", "preload", "stiffness", "synergy", "inputs", "conventions", "extraction")
+    sections = ("reference", "contacts", "preload", "stiffness", "actuation", "synergy", "tendon", "inputs", "conventions",
+                "extraction")
     top = _Table(path, "", doc, ("mjcf", "object", "planar", "hand_joints", *sections))
     mjcf = Path(top.string("mjcf", required=True))
     mjcf = mjcf if mjcf.is_absolute() else (path.parent / mjcf)
@@ -304,12 +340,21 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         raise SpecError(f"{t.name('values')} is given but preload.source is {psource!r}; use source = 'given'")
     preload = PreloadSpec(psource, values)
 
-    t = _Table(path, "stiffness", doc.get("stiffness", {}), ("kc", "kc_torsion", "kq", "ks"))
+    t = _Table(path, "stiffness", doc.get("stiffness", {}), ("kc", "kc_torsion", "kq", "ks", "kt", "ke"))
     stiffness = StiffnessSpec(
-        kc=t.array("kc"), kc_torsion=t.number("kc_torsion", None), kq=t.array("kq"), ks=t.array("ks")
+        kc=t.array("kc"), kc_torsion=t.number("kc_torsion", None), kq=t.array("kq"), ks=t.array("ks"),
+        kt=t.array("kt"), ke=t.array("ke"),
     )
 
-    t = _Table(path, "synergy", doc.get("synergy", {}), ("S",))
+    t = _Table(path, "actuation", doc.get("actuation", {}), ("parts",))
+    parts = t.strings("parts")
+    if parts is not None:
+        try:
+            parts = actuation(parts).parts
+        except InputError as exc:
+            raise SpecError(f"{t.name('parts')}: {exc}") from None
+
+    t = _Table(path, "synergy", doc.get("synergy", {}), ("S", "function"))
     S = t.array("S")
     if S is not None:
         S = np.asarray(S, dtype=float)
@@ -317,17 +362,42 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
             S = S.reshape(-1, 1)
         if S.ndim != 2:
             raise SpecError(f"{t.name('S')} must be a matrix (#q rows, #sigma columns), got shape {S.shape}")
+    function = t.string("function")
+    if function is not None and (S is not None):
+        raise SpecError(f"{t.name('function')} and synergy.S are both given; S is the function's value at the reference")
+    if function is not None and function.count(":") != 1:
+        raise SpecError(f"{t.name('function')} is {function!r}; expected 'file.py:function_name' (a path relative to the spec)")
 
-    t = _Table(path, "inputs", doc.get("inputs", {}), ("wrench", "actuation", "dw", "du", "dsigma_r", "deta"))
+    t = _Table(path, "tendon", doc.get("tendon", {}), ("R",))
+    R = t.array("R")
+    if R is not None:
+        R = np.asarray(R, dtype=float)
+        R = R.reshape(1, -1) if R.ndim == 1 else R
+        if R.ndim != 2:
+            raise SpecError(f"{t.name('R')} must be a matrix (one row of joint coefficients per tendon), got shape {R.shape}")
+    act = ActuationSpec(parts, S, function, R)
+    if parts is not None:
+        for given, key, part in ((S is not None or function is not None, "synergy", "hard_synergy"),
+                                 (R is not None, "tendon", "adaptive_synergy")):
+            if given and part not in parts:
+                raise SpecError(f"{path}: [{key}] is given but actuation.parts {list(parts)} has no {part}")
+
+    t = _Table(path, "inputs", doc.get("inputs", {}), ("wrench", "actuation", "dw", "du", "dsigma_r", "deta", "dq_r",
+                                                      "dtau", "dsigma"))
     wrench = t.choice("wrench", "u" if "du" in t.table else "w", ("w", "u"))
-    actuation = t.choice("actuation", "eta" if "deta" in t.table else "sigma_r", ("sigma_r", "eta"))
+    second = t.get("actuation", "reference")
+    if not isinstance(second, str) or second not in ("reference", "force", "sigma_r", "eta", "q_r", "tau", "sigma"):
+        raise SpecError(
+            f"{t.name('actuation')} is {second!r}; expected 'reference' (the chain's reference input, e.g. sigma_r), "
+            "'force' (its actuation force, e.g. eta), or one of those variables by name"
+        )
     ivalues = {}
-    for key in ("dw", "du", "dsigma_r", "deta"):
+    for key in ("dw", "du", "dsigma_r", "deta", "dq_r", "dtau", "dsigma"):
         if key in t.table:
-            if key[1:] not in (wrench, actuation):
-                raise SpecError(f"{t.name(key)} is given but the inputs are d{wrench} and d{actuation}")
+            if key in ("dw", "du") and key[1:] != wrench:
+                raise SpecError(f"{t.name(key)} is given but the first input is d{wrench}")
             ivalues[key] = np.atleast_1d(np.asarray(t.array(key), dtype=float)).ravel()
-    inputs = InputSpec(wrench, actuation, ivalues)
+    inputs = InputSpec(wrench, second, ivalues)
 
     t = _Table(path, "conventions", doc.get("conventions", {}), ("jacobian", "wrench"))
     conventions = ConventionSpec(t.choice("jacobian", "material", JACOBIAN_POINTS), t.choice("wrench", "world", WRENCH_FRAMES))
@@ -345,7 +415,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         contacts=contacts,
         preload=preload,
         stiffness=stiffness,
-        S=S,
+        actuation=act,
         inputs=inputs,
         conventions=conventions,
         extraction=extraction,

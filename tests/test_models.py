@@ -51,7 +51,7 @@ def test_scene_compiles_and_steps_without_warnings(path):
 def test_spec_analyzes_with_full_row_rank(path):
     needs(path)
     grasp = load_grasp(path, progress=lambda s: None)
-    result = analysis.analyze(grasp.model, inputs=grasp.spec.inputs.inputs)
+    result = analysis.analyze(grasp.model, inputs=grasp.inputs)
     assert result.decomposition.rank == result.fgm.shape[0]
     assert result.canonical.residual < 1e-10
     assert result.decomposition.solution_space_dim == grasp.model.sizes["w"] + grasp.model.sizes["sigma"]
