@@ -1,15 +1,16 @@
 """The ``graspkit`` command line: a thin face over :mod:`graspkit.analysis`.
 
     graspkit analyze FILE [--json] [--dw a,b,..] [--dsigma-r a,b,..] [--du ..] [--deta ..]
+                          [--dq-r ..] [--dtau ..] [--dsigma ..]
                           [--rtol R] [--exact] [--method lu|gerome-b] [--matrices]
     graspkit extract SPEC.toml -o FILE.npz [--force]
-    graspkit validate SPEC.toml [--dsigma-r ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
+    graspkit validate SPEC.toml [--dref ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
                                 [--mode springs|contacts] [--rrd FILE] [--force] [--json]
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
     graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
-    graspkit symbolic [--latex] [--json] [--inputs w,sigma_r]
+    graspkit symbolic [--latex] [--json] [--inputs w,sigma_r] [--actuation part,part,..]
 
 FILE is a grasp spec (``.toml``, see :mod:`graspkit.spec`) or a matrix file (``.npz`` or
 ``.mat``, see :mod:`graspkit.matrixfile`).
@@ -28,7 +29,9 @@ from . import __version__
 from .errors import GraspkitError, InputError
 from .linalg import DEFAULT_RTOL
 
-VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--amplitudes")
+VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "--dsigma", "--dref", "--amplitudes")
+#: the second inputs of the actuation chains (graspkit.actuation), as analyze options
+ACTUATION_INPUTS = ("dsigma_r", "deta", "dq_r", "dtau", "dsigma")
 
 
 def _vector(text: str) -> list[float]:
@@ -52,7 +55,8 @@ def _parser() -> argparse.ArgumentParser:
         "analyze",
         help="FGM, canonical form and solution-space decomposition of a grasp",
         description="Analyze a grasp given as a spec (.toml beside an MJCF scene) or as a matrix file "
-        "(.npz or .mat holding G, J, S, Kc, Kq, Ks and optionally Qj, Uj, Ug, Sigma).",
+        "(.npz or .mat holding G, J, S, Kc, Kq, Ks and optionally Qj, Uj, Ug, Sigma; or another actuation "
+        "chain's matrices, see graspkit.matrixfile).",
     )
     a.add_argument("file", metavar="FILE", help="grasp spec (.toml) or matrix file (.npz, .mat)")
     a.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
@@ -60,6 +64,9 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--du", type=_vector, metavar="a,b,..", help="object displacement as input instead of dw")
     a.add_argument("--dsigma-r", type=_vector, metavar="a,b,..", help="synergy reference variation (input)")
     a.add_argument("--deta", type=_vector, metavar="a,b,..", help="synergy force as input instead of dsigma_r")
+    a.add_argument("--dq-r", type=_vector, metavar="a,b,..", help="joint reference variation (compliant joints alone)")
+    a.add_argument("--dtau", type=_vector, metavar="a,b,..", help="joint torque as input (compliant joints alone)")
+    a.add_argument("--dsigma", type=_vector, metavar="a,b,..", help="synergy variation (a chain ending on a hard synergy)")
     a.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"relative rank tolerance (default {DEFAULT_RTOL:g})")
     a.add_argument("--exact", action="store_true", help="exact rational RREF (sympy; small problems)")
     a.add_argument("--method", choices=("lu", "gerome-b"), default="lu", help="how the canonical form is computed")
@@ -81,11 +88,12 @@ def _parser() -> argparse.ArgumentParser:
         help="replay predictions in MuJoCo simulation and compare with eq. (18)",
         description="Replay the quasi-static predictions in MuJoCo and report, per variable, the relative "
         "error and the fitted convergence order (2 for a correct linearization). Without inputs, every unit "
-        "direction of dsigma_r and of dw is validated.",
+        "direction of the actuation's reference input (dsigma_r for the soft synergy) and of dw is validated.",
     )
     v.add_argument("spec", metavar="SPEC.toml")
     v.add_argument("--dw", type=_vector, metavar="a,b,..", help="a wrench input direction")
-    v.add_argument("--dsigma-r", type=_vector, metavar="a,b,..", help="a synergy input direction")
+    v.add_argument("--dref", "--dsigma-r", dest="dref", type=_vector, metavar="a,b,..",
+                   help="a direction of the actuation's reference input (dsigma_r, dq_r or dsigma)")
     v.add_argument("--subspace", metavar="NAME", help="replay every basis vector of a subspace (e.g. kinematic_grasp)")
     v.add_argument("--amplitudes", type=_vector, metavar="a1,a2,..", help="amplitudes (default 0.01,0.003,0.001)")
     v.add_argument("--mode", choices=("springs", "contacts"), default="springs",
@@ -129,7 +137,10 @@ def _parser() -> argparse.ArgumentParser:
                        "block of eq. (19) as an expression in G, J, S and the stiffnesses.")
     y.add_argument("--latex", action="store_true", help="LaTeX instead of plain text")
     y.add_argument("--json", action="store_true", help="a JSON document {W: {..}, R: {..}} of sympy strings")
-    y.add_argument("--inputs", default="w,sigma_r", help="the input choice (footnote 5), e.g. u,eta")
+    y.add_argument("--inputs", default=None, help="the input choice (footnote 5), e.g. u,eta (default: w and the "
+                   "chain's reference)")
+    y.add_argument("--actuation", default=None, metavar="PART,..",
+                   help="the actuation chain, e.g. compliant_joints,adaptive_synergy (default: soft_synergy)")
     return parser
 
 
@@ -160,7 +171,7 @@ def _refuse_existing(path, force: bool) -> None:
 def cmd_analyze(args) -> int:
     from .analysis import analyze
 
-    values = {k: getattr(args, k) for k in ("dw", "du", "dsigma_r", "deta") if getattr(args, k) is not None}
+    values = {k: getattr(args, k) for k in ("dw", "du", *ACTUATION_INPUTS) if getattr(args, k) is not None}
     options = dict(rtol=args.rtol, exact=args.exact, method=args.method, source=args.file)
     if args.file.lower().endswith(".toml"):
         from .grasp import load_grasp
@@ -200,16 +211,17 @@ def cmd_validate(args) -> int:
 
     _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
-    nw, ns = grasp.model.sizes["w"], grasp.model.sizes["sigma"]
+    ref = grasp.model.actuation.reference
+    nw, ns = grasp.model.sizes["w"], grasp.model.sizes[ref]
     cases = None
     if args.subspace is not None:
-        if args.dw is not None or args.dsigma_r is not None:
-            raise InputError("give --subspace or an input direction (--dw, --dsigma-r), not both")
+        if args.dw is not None or args.dref is not None:
+            raise InputError("give --subspace or an input direction (--dw, --dref), not both")
         cases = subspace_cases(grasp, args.subspace)
-    elif args.dw is not None or args.dsigma_r is not None:
+    elif args.dw is not None or args.dref is not None:
         dw = np.zeros(nw) if args.dw is None else np.asarray(args.dw)
-        dsr = np.zeros(ns) if args.dsigma_r is None else np.asarray(args.dsigma_r)
-        for name, vec, n in (("--dw", dw, nw), ("--dsigma-r", dsr, ns)):
+        dsr = np.zeros(ns) if args.dref is None else np.asarray(args.dref)
+        for name, vec, n in (("--dw", dw, nw), (f"--dref (d{ref})", dsr, ns)):
             if vec.size != n:
                 raise InputError(f"{name} has {vec.size} entries; expected {n}")
         cases = [("input", dw, dsr)]
@@ -307,13 +319,15 @@ def cmd_batch(args) -> int:
 def cmd_symbolic(args) -> int:
     from .symbolic import symbolic_gerome_b
 
-    inputs = tuple(x.strip() for x in args.inputs.split(","))
-    result = symbolic_gerome_b(inputs=inputs)
+    inputs = None if args.inputs is None else tuple(x.strip() for x in args.inputs.split(","))
+    parts = None if args.actuation is None else [x.strip() for x in args.actuation.split(",") if x.strip()]
+    result = symbolic_gerome_b(inputs=inputs, actuation_parts=parts)
+    inputs = result.inputs
     text = result.text(latex=args.latex and not args.json)
     if args.json:
         print(json.dumps(text, indent=1))
         return 0
-    print(f"cFGM of eq. (19) for inputs d{inputs[0]}, d{inputs[1]} (GEROME-B pivots: "
+    print(f"cFGM of eq. (19) for {' -> '.join(result.actuation)}, inputs d{inputs[0]}, d{inputs[1]} (GEROME-B pivots: "
           + ", ".join(f"{e}/{v}" for e, v in result.pivots) + ")")
     for key, table in (("W", text["W"]), ("R", text["R"])):
         for x, expr in table.items():

@@ -61,6 +61,11 @@ class ContactReplay(SpringReplay):
 
     def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = 10.0,
                  settle_fraction: float = 1e-2, **kwargs):
+        if grasp.model.actuation.rigid:
+            raise SimulationError(
+                f"contacts mode replays chains on free joints; the actuation {grasp.model.actuation.describe()} ties "
+                "the joints to the synergy (use spring mode)"
+            )
         self.impedance, self.friction = impedance, friction
         self.settle_fraction = settle_fraction
         super().__init__(grasp, **kwargs)
@@ -68,25 +73,25 @@ class ContactReplay(SpringReplay):
         self._baseline: Replay | None = None
         self.notes.append(LIMITATIONS)
 
-    def run(self, *, dw=None, dsigma_r=None, progress=None, on_frame=None, frame_every=None) -> Replay:
+    def run(self, *, dw=None, dref=None, progress=None, on_frame=None, frame_every=None) -> Replay:
         """The response to the input over the window: (run with input) - (baseline without)."""
         if self._baseline is None:
             self._baseline = self._window_run(None, None, progress, None, None)
-        out = self._window_run(dw, dsigma_r, progress, on_frame, frame_every)
+        out = self._window_run(dw, dref, progress, on_frame, frame_every)
         outputs = {k: out.outputs[k] - self._baseline.outputs[k] for k in out.outputs}
         dw0 = np.zeros_like(self.w0) if dw is None else np.asarray(dw, float)
-        ds0 = np.zeros_like(self.sigma_r0) if dsigma_r is None else np.asarray(dsigma_r, float)
+        ds0 = np.zeros(self.nref) if dref is None else np.asarray(dref, float)
         scale = self.displacement_scale(dw0, ds0)
         st = out.settle
         settled = st.velocity_displacement <= self.settle_fraction * scale
         return Replay(outputs, Settle(settled, st.time, st.steps, st.residual, st.velocity, st.residual_displacement,
                                       st.velocity_displacement, self.settle_fraction * scale, st.wall_time))
 
-    def _window_run(self, dw, dsigma_r, progress, on_frame, frame_every) -> Replay:
+    def _window_run(self, dw, dref, progress, on_frame, frame_every) -> Replay:
         saved = self.max_time, self.tolerance
         self.max_time, self.tolerance = self.window, 0.0  # run the whole window
         try:
-            return SpringReplay.run(self, dw=dw, dsigma_r=dsigma_r, progress=progress, on_frame=on_frame,
+            return SpringReplay.run(self, dw=dw, dref=dref, progress=progress, on_frame=on_frame,
                                     frame_every=frame_every)
         finally:
             self.max_time, self.tolerance = saved
@@ -190,11 +195,11 @@ class ContactReplay(SpringReplay):
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
         return qfrc[self.dofs] + self.data.qfrc_constraint[self.dofs]
 
-    def _final_state(self, dw, dsigma_r, state: dict) -> dict:
+    def _final_state(self, dw, dref, state: dict) -> dict:
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)  # contact forces consistent with the final positions
         qfrc = np.zeros(m.nv)
-        return self._state_forces(dw, dsigma_r, qfrc)
+        return self._state_forces(dw, dref, qfrc)
 
     def reference_residual(self) -> float:
         m, d = self.model, self.data
@@ -203,7 +208,7 @@ class ContactReplay(SpringReplay):
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         qfrc = np.zeros(m.nv)
-        self._state_forces(np.zeros_like(self.w0), np.zeros_like(self.sigma_r0), qfrc)
+        self._state_forces(np.zeros_like(self.w0), np.zeros(self.nref), qfrc)
         d.qfrc_applied[:] = qfrc
         mujoco.mj_forward(m, d)
         return float(np.max(np.abs(self._residual(d.qfrc_applied))))

@@ -188,7 +188,7 @@ class ValidationRecording:
         for note in grasp.notes + tuple(getattr(replay, "notes", ())):
             recorder.text(f"note: {note}")
 
-    def start_case(self, label: str, amplitude: float, dw, dsigma_r, pred: dict) -> None:
+    def start_case(self, label: str, amplitude: float, dw, dref, pred: dict) -> None:
         self.rec.time_offset += self._last + (self.frame_every or 0.0)
         self._last = 0.0
         self._label = f"{label}@{amplitude:g}"
@@ -199,7 +199,7 @@ class ValidationRecording:
         points, forces = self.replay.world_forces(self.replay.fc0 + pred["fc"])
         self.rec.log_contacts("predicted", points, forces, PREDICTED)
         self.rec.text(f"case {label} at amplitude {amplitude:g}: dw = {np.round(dw, 6).tolist()}, "
-                      f"dsigma_r = {np.round(dsigma_r, 6).tolist()}")
+                      f"d{self.replay.reference} = {np.round(dref, 6).tolist()}")
 
     def frame(self, t: float, replay, state: dict) -> None:
         self._last = t

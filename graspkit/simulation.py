@@ -8,14 +8,25 @@ with every force of the paper's model applied by graspkit at each step and nothi
   to the object's, in the object-attached contact frame (translation R_c^T (p_h - p_o), rotation
   vector of the relative rotation); fc acts on the object at p_o and -fc on the hand link at
   p_h (at p_o for ``conventions.jacobian = "coincident"``);
-- the soft-synergy actuation of eqs. (10)-(13): joint springs ``tau = K_q (q_r - q)`` with
-  ``q_r = q_r0 + S sigma``, and the (massless) synergy in equilibrium between
-  ``eta = K_sigma (sigma_r - sigma)`` and ``eta = S^T tau``, solved exactly at every step;
+- the actuation chain (:mod:`graspkit.actuation`), massless: on free joints (a chain starting
+  with compliant joints or an adaptive synergy) its equations, below the hand's in the FGM, are
+  solved at every step for the joint torque and the actuation variables given q and the
+  reference input (for the soft synergy: joint springs ``tau = K_q (q_r - q)``, ``q_r = S
+  sigma``, the synergy in equilibrium between ``eta = K_sigma (sigma_r - sigma)`` and ``eta =
+  S^T tau``). These equations are exact for constant S, R and stiffnesses; a configuration-
+  dependent synergy enters through its map psi(sigma) and S(sigma) (:mod:`graspkit.synergy`),
+  solved by Newton iterations. On rigid joints (a chain starting with a hard synergy) the hand
+  moves in the synergy's coordinates, q = q_ref + psi(dsigma): graspkit integrates the reduced
+  coordinates (dsigma and the object chain; only the chain when dsigma is the input) with
+  MuJoCo's kinematics and mj_applyFT, semi-implicit Euler and the reference's mass matrix
+  T^T M T (which shapes the path only), and the synergy force S(sigma)^T (generalized force on
+  the joints) plus the synergy spring's eta;
 - the external wrench ``w0 + dw`` as efforts of the object's virtual chain (``wrench =
   "object"``: a wrench fixed in the object frame), with w0 = -G fc0.
 
-q_r0 and sigma_r0 pre-load the joint and synergy springs so that the reference is an exact
-static equilibrium (:meth:`SpringReplay.reference_residual` reports the residual). Gravity,
+The actuation is pre-loaded by tau0 = J^T fc0 so that the reference is an exact static
+equilibrium (:meth:`SpringReplay.reference_residual` reports the residual); its variables are
+reported as deviations from the reference. Gravity,
 MuJoCo's contacts, actuators, joint and tendon limits, equality constraints, friction loss and
 passive springs and dampers are off (the FGM models none of them): w0 stands for every external
 load of the reference. Damping (modal, critical, from the tangent stiffness of eq. 14) only
@@ -80,16 +91,83 @@ def _rotvec(R: np.ndarray) -> np.ndarray:
     return vec
 
 
+class ActuationNetwork:
+    """The massless actuation of a chain on free joints (see the module doc).
+
+    The actuation equations A_x dx + A_q dq + A_r dr = 0 (the FGM's rows below the hand's) give
+    x = (dtau, the actuation variables) for the joint deviation dq and the reference input dr:
+    ``solve(dq, dr)`` returns them by name. ``joint_stiffness`` (#q, #q) is d(dtau)/d(dq) and
+    ``input_torque`` (#q, #ref) d(dtau)/d(dr), both at the reference. A configuration-dependent
+    synergy adds the non-linear remainder of its two equations (eqs. 10-12 with psi(sigma) and
+    S(sigma)^T), solved by fixed-point (chord) iterations on the reference's A_x.
+    """
+
+    CORE = ("object_equilibrium", "hand_equilibrium", "contact_law")
+
+    def __init__(self, fgm, tau0: np.ndarray, synergy=None):
+        act = fgm.actuation
+        rows = [e for e in fgm.rows.names if e not in self.CORE]
+        unknown = ["tau"] + [v for v in fgm.cols.names if v not in ("fc", "tau", "u", "q", "w", act.reference)]
+        self.rows, self.layout = fgm.rows.sub(rows), fgm.cols.sub(unknown)
+        r = fgm.rows.indices(rows)
+        M = fgm.matrix
+        A = M[np.ix_(r, fgm.cols.indices(unknown))]
+        if A.shape[0] != A.shape[1]:  # pragma: no cover - the chains of graspkit.actuation are square
+            raise SimulationError(f"the actuation {act.describe()} is not determined by q and its reference")
+        self._lu = scipy.linalg.lu_factor(A)
+        self._Aq = M[np.ix_(r, fgm.cols.indices(["q"]))]
+        self._Ar = M[np.ix_(r, fgm.cols.indices([act.reference]))]
+        tau = self.layout.slice("tau")
+        self.joint_stiffness = -scipy.linalg.lu_solve(self._lu, self._Aq)[tau]
+        self.input_torque = -scipy.linalg.lu_solve(self._lu, self._Ar)[tau]
+        self.reference = act.reference
+        self.tau0 = tau0
+        nonlinear = synergy is not None and not synergy.is_constant and "joint_elasticity" in self.rows
+        self.synergy = synergy if nonlinear else None
+        if self.synergy is not None:
+            self.S0 = synergy.matrix()
+            self.Sigma = -np.asarray(fgm.block("synergy_equilibrium", "sigma"))
+            self.Kq = np.asarray(fgm.block("joint_elasticity", "q"))
+
+    def solve(self, dq: np.ndarray, dr: np.ndarray) -> dict[str, np.ndarray]:
+        rhs = self._Aq @ dq + self._Ar @ dr
+        x = -scipy.linalg.lu_solve(self._lu, rhs)
+        if self.synergy is not None:
+            for _ in range(50):
+                rem = self._remainder(x)
+                x_new = -scipy.linalg.lu_solve(self._lu, rhs + rem)
+                done = np.max(np.abs(x_new - x)) <= 1e-13 * max(float(np.max(np.abs(x_new))), 1e-300)
+                x = x_new
+                if done:
+                    break
+        return self.layout.split(x)
+
+    def _remainder(self, x: np.ndarray) -> np.ndarray:
+        """The non-linear parts of the joint spring and the synergy equilibrium (rows of A)."""
+        v = self.layout.split(x)
+        ds, dtau = v["sigma"], v["tau"]
+        rem = np.zeros(self.rows.total)
+        rem[self.rows.slice("joint_elasticity")] = -self.Kq @ (self.synergy.psi(ds) - self.S0 @ ds)
+        S = self.synergy._value(ds)
+        rem[self.rows.slice("synergy_equilibrium")] = -(
+            S.T @ (self.tau0 + dtau) - self.S0.T @ self.tau0 - self.S0.T @ dtau - self.Sigma @ ds)
+        return rem
+
+
 class SpringReplay:
     """Spring-mode replay of a :class:`~graspkit.grasp.Grasp` (see the module doc).
 
-    ``force_tolerance`` is relative to the force scale of the grasp and of the input;
-    ``max_time`` [s] of simulated time bounds a run (default: 60 periods of the slowest mode).
+    ``tolerance`` is relative to the displacement scale of the input; ``max_time`` [s] of
+    simulated time bounds a run (default: 60 periods of the slowest mode). ``reference`` names
+    the actuation's reference input (``sigma_r`` for the soft synergy; ``q_r``, ``sigma``
+    for other chains), of size ``nref``.
     """
 
     def __init__(self, grasp: Grasp, *, tolerance: float = 1e-9, max_time: float | None = None):
         if grasp.scene is None or not grasp.material:
             raise SimulationError("spring mode needs a grasp extracted from an MJCF spec (graspkit.grasp.load_grasp)")
+        from .fgm import assemble_fgm
+
         self.grasp = grasp
         self.notes: list[str] = []
         scene, gm = grasp.scene, grasp.model
@@ -116,12 +194,18 @@ class SpringReplay:
         self.wrench_frame = grasp.spec.conventions.wrench
         self.fc0 = grasp.fc.copy()
         self.w0 = grasp.w0.copy()
-        self.Kc, self.Kq, self.Ks, self.S = gm.Kc, gm.Kq, gm.Ks, gm.S
+        self.Kc = gm.Kc
         self.tau0 = gm.J.T @ self.fc0
-        self.eta0 = self.S.T @ self.tau0
-        self.qr0 = self.q_ref + np.linalg.solve(self.Kq, self.tau0)
-        self.sigma_r0 = np.linalg.solve(self.Ks, self.eta0)
-        self._synergy = scipy.linalg.lu_factor(self.Ks + self.S.T @ self.Kq @ self.S)
+        self.fgm = assemble_fgm(gm)
+        self.actuation = act = gm.actuation
+        self.reference = act.reference
+        self.nref = gm.sizes[act.reference]
+        self.rigid = act.rigid
+        self.synergy = grasp.synergy
+        if self.rigid:
+            self._setup_rigid()
+        else:
+            self.network = ActuationNetwork(self.fgm, self.tau0, grasp.synergy)
         d = self.data
         d.qpos[:] = self.qpos_ref
         mujoco.mj_kinematics(m, d)
@@ -131,6 +215,22 @@ class SpringReplay:
         self.max_time = max_time if max_time is not None else 60.0 * 2 * np.pi / self.omega_min
         self.sizes = [c.size for c in self.contacts]
 
+    def _setup_rigid(self) -> None:
+        """Rigid joints: coordinates (dsigma when it is free, then the object chain)."""
+        gm = self.grasp.model
+        if self.synergy is None:
+            from .synergy import SynergyMap
+
+            self.synergy = SynergyMap.constant(gm.S)
+        bad = [j for j in self.grasp.scene.hand_joints if self.model.jnt_type[j] not in (2, 3)]
+        if bad:  # pragma: no cover - hand joints are hinges and slides (graspkit.scene)
+            raise SimulationError("a rigid synergy replay needs hinge or slide hand joints")
+        self.sigma_free = "Ks" in gm.actuation.parameters  # a compliant synergy: dsigma moves
+        self.S0 = gm.S
+        self.eta0 = self.S0.T @ self.tau0
+        ns, nu = gm.sizes["sigma"], self.object_dofs.size
+        self.ncoord = (ns if self.sigma_free else 0) + nu
+
     # --- set-up ---------------------------------------------------------------------------
     def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
         """The simulated model: the analysis model with MuJoCo's contacts off."""
@@ -139,22 +239,40 @@ class SpringReplay:
         return m
 
     def tangent_stiffness(self) -> np.ndarray:
-        """-d(generalized force)/d(q, u) at the reference, from the model's matrices (eq. 14)."""
+        """-d(generalized force)/d(coordinates) at the reference, from the model's matrices
+        (eq. 14): over (q, u) on free joints, over (dsigma, u) or u on rigid ones."""
         gm = self.grasp.model
-        J, G, Kc, Kq, S = gm.J, gm.G, gm.Kc, gm.Kq, gm.S
-        syn = Kq @ S @ scipy.linalg.lu_solve(self._synergy, S.T @ Kq)
-        fqq = -gm.Qj - J.T @ Kc @ J + syn - Kq
+        J, G, Kc = gm.J, gm.G, gm.Kc
+        fqq = -gm.Qj - J.T @ Kc @ J
         fqu = -gm.Uj + J.T @ Kc @ G.T
         fuq = G @ Kc @ J
         fuu = gm.Ug - G @ Kc @ G.T
-        return -np.block([[fqq, fqu], [fuq, fuu]])
+        if not self.rigid:
+            return -np.block([[fqq + self.network.joint_stiffness, fqu], [fuq, fuu]])
+        if not self.sigma_free:
+            return -fuu
+        S = self.S0
+        fss = S.T @ fqq @ S - gm.Sigma - gm.Ks
+        return -np.block([[fss, S.T @ fqu], [fuq @ S, fuu]])
 
-    def _damping_and_step(self) -> None:
+    def _mass(self) -> np.ndarray:
         m, d = self.model, self.data
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, M)
         M = M[np.ix_(self.dofs, self.dofs)]
+        if not self.rigid:
+            return M
+        nq, nu = self.hand_dofs.size, self.object_dofs.size
+        T = np.zeros((self.dofs.size, self.ncoord))  # d(q, u)/d(coordinates)
+        if self.sigma_free:
+            T[:nq, : self.S0.shape[1]] = self.S0
+        T[nq:, self.ncoord - nu :] = np.eye(nu)
+        return T.T @ M @ T
+
+    def _damping_and_step(self) -> None:
+        m = self.model
+        M = self._mass()
         K = self.tangent_stiffness()
         self._Kt = scipy.linalg.lu_factor(K)
         Ks = 0.5 * (K + K.T)
@@ -168,25 +286,27 @@ class SpringReplay:
         self.omega_min, self.omega_max = float(omega[0]), float(omega[-1])
         # modal critical damping: C = M phi diag(2 omega) phi^T M (phi M-orthonormal)
         self.C = M @ phi @ np.diag(2.0 * omega) @ phi.T @ M
+        self._M = M
         m.opt.timestep = min(float(m.opt.timestep), 0.5 / self.omega_max)
 
     # --- forces -----------------------------------------------------------------------------
-    def _state_forces(self, dw, dsigma_r, qfrc: np.ndarray) -> dict:
-        """Add every model force at the current kinematics to ``qfrc``; returns the state."""
+    def _state_forces(self, dw, dref, qfrc: np.ndarray) -> dict:
+        """Add every model force at the current kinematics to ``qfrc``; returns the state
+        (fc, q and u absolute; the actuation's variables as deviations)."""
         d = self.data
         fc = self._contact_forces(qfrc)
         q = d.qpos[self.hand_qpos]
-        sigma_r = self.sigma_r0 + dsigma_r
-        sigma = scipy.linalg.lu_solve(self._synergy, self.Ks @ sigma_r - self.S.T @ self.Kq @ (self.qr0 - q))
-        tau = self.Kq @ (self.qr0 + self.S @ sigma - q)
-        qfrc[self.hand_dofs] += tau
+        state = {"fc": fc, "q": q.copy(), "u": d.qpos[self.chain_qpos].copy()}
+        if not self.rigid:
+            act = self.network.solve(q - self.q_ref, dref)
+            qfrc[self.hand_dofs] += self.tau0 + act["tau"]
+            state.update({f"d{k}": v for k, v in act.items()})
         w = self.w0 + dw
         if self.wrench_frame == "world":
             qfrc[self.object_dofs] += w
         else:
             self._object_frame_wrench(w, qfrc)
-        eta = self.Ks @ (sigma_r - sigma)
-        return {"fc": fc, "tau": tau, "eta": eta, "sigma": sigma, "q": q.copy(), "u": d.qpos[self.chain_qpos].copy()}
+        return state
 
     def _contact_forces(self, qfrc: np.ndarray) -> np.ndarray:
         """Spring forces fc = fc0 + K_c p between the material points, added to ``qfrc``."""
@@ -215,7 +335,7 @@ class SpringReplay:
         """The static generalized-force residual on the hand and chain dofs."""
         return qfrc[self.dofs]
 
-    def _final_state(self, dw, dsigma_r, state: dict) -> dict:
+    def _final_state(self, dw, dref, state: dict) -> dict:
         """The state a run reports (spring mode: the last one evaluated)."""
         return state
 
@@ -242,13 +362,18 @@ class SpringReplay:
             F, M = dR @ w[:3], dR @ w[3:]
         mujoco.mj_applyFT(m, d, F, M, d.xpos[b].copy(), b, qfrc)
 
-    def displacement_scale(self, dw, dsigma_r) -> float:
+    def displacement_scale(self, dw, dref) -> float:
         """|K_t^-1 f| for the generalized force f that the input adds at the reference."""
-        f = np.zeros(self.dofs.size)
-        nq = self.hand_dofs.size
-        f[nq:] = dw
-        sigma = scipy.linalg.lu_solve(self._synergy, self.Ks @ dsigma_r)
-        f[:nq] = self.Kq @ self.S @ sigma
+        f = np.zeros(self._M.shape[0])
+        nu = self.object_dofs.size
+        f[f.size - nu :] = dw
+        if not self.rigid:
+            f[: self.hand_dofs.size] = self.network.input_torque @ dref
+        elif self.sigma_free:
+            f[: self.S0.shape[1]] = self.grasp.model.Ks @ dref
+        else:
+            fuq = self.grasp.model.G @ self.Kc @ self.grasp.model.J
+            f[f.size - nu :] += fuq @ self.S0 @ dref
         x = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, f)))) if f.size else 0.0
         return x if x > 0 else 1e-12 * max(float(self.model.stat.extent), 1.0)
 
@@ -260,30 +385,112 @@ class SpringReplay:
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)  # mj_applyFT's Jacobians need cdof
         qfrc = np.zeros(m.nv)
-        self._state_forces(np.zeros_like(self.w0), np.zeros_like(self.sigma_r0), qfrc)
+        self._state_forces(np.zeros_like(self.w0), np.zeros(self.nref), qfrc)
+        if self.rigid:
+            zero = np.zeros(self.S0.shape[1])
+            return float(np.max(np.abs(self._reduced(zero, np.zeros(self.nref), qfrc)[0])))
         return float(np.max(np.abs(qfrc[self.dofs])))
+
+    # --- rigid joints: reduced coordinates ----------------------------------------------------------
+    def _place(self, x: np.ndarray, dref: np.ndarray) -> np.ndarray:
+        """Set qpos for the coordinates x; returns dsigma."""
+        d = self.data
+        ns = self.S0.shape[1]
+        dsigma = x[:ns] if self.sigma_free else dref
+        d.qpos[:] = self.qpos_ref
+        d.qpos[self.hand_qpos] = self.q_ref + self.synergy.psi(dsigma)
+        d.qpos[self.chain_qpos] = self.qpos_ref[self.chain_qpos] + x[x.size - self.object_dofs.size :]
+        return dsigma
+
+    def _reduced(self, dsigma, dref, qfrc) -> tuple[np.ndarray, dict]:
+        """(generalized force on the coordinates, the actuation's deviations) for the joint-space
+        forces ``qfrc`` of the contacts and the wrench."""
+        f_hand = qfrc[self.hand_dofs]
+        S = self.synergy._value(dsigma)
+        parts, act = [], {}
+        if self.sigma_free:
+            deta = self.grasp.model.Ks @ (dref - dsigma)
+            parts.append(S.T @ f_hand + self.eta0 + deta)
+            act = {"dsigma": dsigma.copy(), "deta": deta}
+        else:
+            act = {"deta": -S.T @ f_hand - self.eta0}
+        act["dtau"] = -f_hand - self.tau0
+        parts.append(qfrc[self.object_dofs])
+        return np.concatenate(parts), act
+
+    def _run_rigid(self, dw, dref, tol, progress, on_frame, frame_every):
+        m, d = self.model, self.data
+        x, v = np.zeros(self.ncoord), np.zeros(self.ncoord)
+        dt = float(m.opt.timestep)
+        Minv_dt = dt * np.linalg.inv(self._M)
+        t, steps, next_frame = 0.0, 0, 0.0
+        settled = False
+        residual = velocity = ex = ev = np.inf
+        start = last_report = _time.perf_counter()
+        max_steps = int(np.ceil(self.max_time / dt)) + 1
+        state: dict = {}
+        while t < self.max_time and steps < max_steps:
+            dsigma = self._place(x, dref)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            qfrc = d.qfrc_applied
+            qfrc[:] = 0.0
+            state = self._state_forces(dw, dref, qfrc)
+            r, act = self._reduced(dsigma, dref, qfrc)
+            state.update(act)
+            residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v))) if v.size else 0.0
+            if not (np.isfinite(residual) and np.isfinite(velocity)):
+                raise SimulationError(f"the replay diverged at t = {t:.4g} s (non-finite forces)")
+            if on_frame is not None and t >= next_frame:
+                on_frame(t, self, state)
+                next_frame += frame_every or 0.0
+            ev = velocity / self.omega_min
+            if ev <= tol:
+                ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, r))))
+                if ex <= tol and steps > 0:
+                    settled = True
+                    break
+            v = v + Minv_dt @ (r - self.C @ v)
+            x = x + dt * v
+            t += dt
+            steps += 1
+            now = _time.perf_counter()
+            if progress is not None and now - last_report > 1.0:
+                progress(f"settling: t = {t:.3g} s of at most {self.max_time:.3g} s, "
+                         f"velocity x time constant {ev:.1e} (tolerance {tol:.1e})")
+                last_report = now
+        if on_frame is not None:
+            on_frame(t, self, state)
+        if not np.isfinite(ex):
+            ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, r))))
+        wall = _time.perf_counter() - start
+        return state, Settle(settled, float(t), steps, residual, velocity, ex, ev, tol, wall)
 
     # --- running ----------------------------------------------------------------------------
     def run(
         self,
         *,
         dw=None,
-        dsigma_r=None,
+        dref=None,
         progress: Callable[[str], None] | None = None,
         on_frame: Callable[[float, "SpringReplay", dict], None] | None = None,
         frame_every: float | None = None,
     ) -> Replay:
-        """Apply the inputs at t = 0 and simulate until static equilibrium.
+        """Apply the inputs (dw and ``dref``, the actuation's reference input) at t = 0 and
+        simulate until static equilibrium.
 
         ``on_frame(t, replay, state)`` is called every ``frame_every`` seconds of simulated
         time (for recordings); ``progress`` receives a line about every second of wall time.
         """
         m, d = self.model, self.data
         dw = np.zeros_like(self.w0) if dw is None else np.asarray(dw, dtype=float)
-        dsigma_r = np.zeros_like(self.sigma_r0) if dsigma_r is None else np.asarray(dsigma_r, dtype=float)
+        dref = np.zeros(self.nref) if dref is None else np.asarray(dref, dtype=float)
         mujoco.mj_resetData(m, d)
         d.qpos[:] = self.qpos_ref
-        tol = self.tolerance * self.displacement_scale(dw, dsigma_r)
+        tol = self.tolerance * self.displacement_scale(dw, dref)
+        if self.rigid:
+            state, settle = self._run_rigid(dw, dref, tol, progress, on_frame, frame_every)
+            return Replay(self._outputs(state), settle)
         qfrc = d.qfrc_applied
         steps, start, last_report, next_frame = 0, _time.perf_counter(), _time.perf_counter(), 0.0
         settled = False
@@ -294,7 +501,7 @@ class SpringReplay:
         while d.time < self.max_time and steps < max_steps:
             mujoco.mj_step1(m, d)
             qfrc[:] = 0.0
-            state = self._state_forces(dw, dsigma_r, qfrc)
+            state = self._state_forces(dw, dref, qfrc)
             r = self._residual(qfrc)
             v = d.qvel[self.dofs]
             residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v)))
@@ -322,18 +529,15 @@ class SpringReplay:
                 progress(f"settling: t = {d.time:.3g} s of at most {self.max_time:.3g} s, "
                          f"velocity x time constant {ev:.1e} (tolerance {tol:.1e})")
                 last_report = now
-        state = self._final_state(dw, dsigma_r, state)
+        state = self._final_state(dw, dref, state)
         if on_frame is not None:
             on_frame(d.time, self, state)
-        outputs = {
-            "fc": state["fc"] - self.fc0,
-            "tau": state["tau"] - self.tau0,
-            "eta": state["eta"] - self.eta0,
-            "u": state["u"],
-            "q": state["q"] - self.q_ref,
-            "sigma": state["sigma"],
-        }
         wall = _time.perf_counter() - start
         if not np.isfinite(ex):
             ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, self._residual(qfrc)))))
-        return Replay(outputs, Settle(settled, float(d.time), steps, residual, velocity, ex, ev, tol, wall))
+        return Replay(self._outputs(state), Settle(settled, float(d.time), steps, residual, velocity, ex, ev, tol, wall))
+
+    def _outputs(self, state: dict) -> dict:
+        out = {"fc": state["fc"] - self.fc0, "u": state["u"], "q": state["q"] - self.q_ref}
+        out.update({k[1:]: v for k, v in state.items() if k.startswith("d")})
+        return out

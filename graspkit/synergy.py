@@ -40,6 +40,8 @@ class SynergyMap:
     derivative: Callable[[np.ndarray], np.ndarray] | None = None
     map: Callable[[np.ndarray], np.ndarray] | None = None
     name: str = "S(sigma)"
+    #: S does not depend on sigma (psi is linear)
+    is_constant: bool = False
 
     def _value(self, dsigma) -> np.ndarray:
         try:
@@ -92,4 +94,4 @@ class SynergyMap:
     def constant(cls, S) -> "SynergyMap":
         S = np.asarray(S, dtype=float)
         return cls(lambda d: S, S.shape[1], derivative=lambda d: np.zeros(S.shape + (S.shape[1],)),
-                   map=lambda d: S @ d, name="constant S")
+                   map=lambda d: S @ d, name="constant S", is_constant=True)

@@ -1,7 +1,8 @@
 """Validation of quasi-static predictions by simulation (eq. 18 against MuJoCo).
 
-For each input direction (by default every unit direction of dsigma_r and of dw) and each
-amplitude a, the replay settles to (dq, du, dfc, dtau, dsigma) and the prediction is
+For each input direction (by default every unit direction of the actuation's reference input,
+dsigma_r for the soft synergy, and of dw) and each amplitude a, the replay settles to (dfc, du,
+dq, dtau and the actuation's other outputs: dsigma, deta, dq_r) and the prediction is
 ``a * response(direction)``. Per variable the *relative error* is ||sim - pred|| / ||pred||
 (None where the prediction is negligible), and the *order* is the slope of log ||sim - pred||
 against log a: 2 for a correct linearization, 1 when a derivative term is wrong.
@@ -14,7 +15,7 @@ that e.g. replaying a kinematic grasp displacement shows dfc = O(a^2). Errors be
 resolution and stay out of the order fit; a variable whose errors are all below it gets order None ("linear to the replay's
 precision").
 
-Amplitude units: dsigma_r in the synergy's own units [rad]; dw in units of the grasp's force
+Amplitude units: the reference input in its own units (dsigma_r: the synergy's [rad]); dw in units of the grasp's force
 scale (the largest preload component, 1 N without preload) for forces, times the model extent
 for moments.
 """
@@ -31,9 +32,12 @@ from .errors import InputError
 from .fgm import assemble_fgm
 from .grasp import Grasp
 
-__all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate"]
+__all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
+           "validated_variables"]
 
-VARIABLES = ("fc", "u", "q", "tau", "sigma")
+#: the variables every validation compares; an actuation chain adds its own outputs
+VARIABLES = ("fc", "u", "q", "tau")
+ACTUATION_OUTPUTS = ("sigma", "eta", "q_r")
 DEFAULT_AMPLITUDES = (1e-2, 3e-3, 1e-3)
 #: a prediction below this fraction of the variable's reach (see the module doc) is negligible
 NEGLIGIBLE = 1e-6
@@ -46,7 +50,7 @@ class Case:
     """One validated input direction at several amplitudes."""
 
     dw: np.ndarray
-    dsigma_r: np.ndarray
+    dref: np.ndarray  # the actuation's reference input (dsigma_r for the soft synergy)
     amplitudes: tuple[float, ...]
     relative_error: dict  # variable -> [per amplitude] or None (negligible prediction)
     order: dict  # variable -> float or None (unresolved: linear to the replay's precision)
@@ -56,11 +60,12 @@ class Case:
     sim: tuple[dict, ...] = field(repr=False, default=())
     pred: tuple[dict, ...] = field(repr=False, default=())
     label: str = ""
+    reference: str = "sigma_r"
 
     def to_dict(self) -> dict:
         return {
             "label": self.label,
-            "input": {"dw": self.dw.tolist(), "dsigma_r": self.dsigma_r.tolist()},
+            "input": {"dw": self.dw.tolist(), "d" + self.reference: self.dref.tolist()},
             "amplitudes": list(self.amplitudes),
             "relative_error": self.relative_error,
             "absolute_error": self.absolute_error,
@@ -99,7 +104,7 @@ class Validation:
         for c in self.cases:
             lines.append(f"{c.label}: amplitudes {', '.join(f'{a:g}' for a in c.amplitudes)}"
                          + ("" if all(c.settled) else "  NOT SETTLED"))
-            for v in VARIABLES:
+            for v in c.order:
                 err, order = c.relative_error[v], c.order[v]
                 if err is None:
                     absolute = ", ".join(f"{e:.2e}" for e in c.absolute_error[v])
@@ -121,24 +126,32 @@ def input_scales(grasp: Grasp) -> np.ndarray:
     return np.where(moment, force * extent, force)
 
 
+def validated_variables(cf) -> tuple[str, ...]:
+    """The outputs a validation compares for a canonical form: :data:`VARIABLES` and the
+    actuation's own outputs among sigma, eta, q_r."""
+    return VARIABLES + tuple(v for v in ACTUATION_OUTPUTS if v in cf.dependent)
+
+
 def unit_cases(grasp: Grasp) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """(label, dw, dsigma_r) for every unit direction of dsigma_r and of dw."""
-    nw, ns = grasp.model.sizes["w"], grasp.model.sizes["sigma"]
+    """(label, dw, dref) for every unit direction of the reference input and of dw."""
+    ref = grasp.model.actuation.reference
+    nw, ns = grasp.model.sizes["w"], grasp.model.sizes[ref]
     scales = input_scales(grasp)
-    out = [(f"dsigma_r[{i}]", np.zeros(nw), np.eye(ns)[i]) for i in range(ns)]
+    out = [(f"d{ref}[{i}]", np.zeros(nw), np.eye(ns)[i]) for i in range(ns)]
     out += [(f"dw[{i}]", np.eye(nw)[i] * scales[i], np.zeros(ns)) for i in range(nw)]
     return out
 
 
 def subspace_cases(grasp: Grasp, name: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """(label, dw, dsigma_r) of every basis vector of a subspace (e.g. ``kinematic_grasp``): a
+    """(label, dw, dref) of every basis vector of a subspace (e.g. ``kinematic_grasp``): a
     solution of eq. (14) is fixed by its inputs, so replaying them replays the basis vector."""
     from .analysis import analyze
 
     sub = analyze(grasp.model).decomposition[name]
     if sub.dim == 0:
         raise InputError(f"subspace {name!r} is empty (dim 0) for this grasp: nothing to replay")
-    return [(f"{name}[{k}]", sub.vector(k)["w"], sub.vector(k)["sigma_r"]) for k in range(sub.dim)]
+    ref = grasp.model.actuation.reference
+    return [(f"{name}[{k}]", sub.vector(k)["w"], sub.vector(k)[ref]) for k in range(sub.dim)]
 
 
 def fit_order(amplitudes: Sequence[float], errors: Sequence[float]) -> float | None:
@@ -168,6 +181,8 @@ def validate(
     if not amplitudes or any(not np.isfinite(a) or a <= 0 for a in amplitudes):
         raise InputError(f"amplitudes must be positive numbers, got {list(amplitudes)}")
     cf = canonical_form(assemble_fgm(grasp.model))
+    ref = grasp.model.actuation.reference
+    variables = validated_variables(cf)
     if replay is None:
         if mode == "springs":
             from .simulation import SpringReplay
@@ -187,10 +202,10 @@ def validate(
         for a in amplitudes:
             if progress is not None:
                 progress(f"[{done + 1}/{total}] {label} at amplitude {a:g}")
-            pred = cf.response(dw=a * dw, dsigma_r=a * dsr)
+            pred = cf.response({"w": a * dw, ref: a * dsr})
             if on_case is not None:
                 on_case(label, a, a * dw, a * dsr, pred)
-            out = replay.run(dw=a * dw, dsigma_r=a * dsr, progress=progress, on_frame=on_frame, frame_every=frame_every)
+            out = replay.run(dw=a * dw, dref=a * dsr, progress=progress, on_frame=on_frame, frame_every=frame_every)
             sims.append(out.outputs)
             preds.append(pred)
             settled.append(out.settle.settled)
@@ -198,7 +213,7 @@ def validate(
             done += 1
         rel, order, absolute = {}, {}, {}
         unit = np.concatenate([dw, dsr])
-        for v in VARIABLES:
+        for v in variables:
             reach = float(np.linalg.norm(cf.phi_i[cf.dependent.slice(v)], 2) * np.linalg.norm(unit))
             norms = [float(np.linalg.norm(p[v])) for p in preds]
             errs = [float(np.linalg.norm(s[v] - p[v])) for s, p in zip(sims, preds)]
@@ -209,6 +224,6 @@ def validate(
             resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
         results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,
-                            tuple(sims), tuple(preds), label))
+                            tuple(sims), tuple(preds), label, ref))
     notes = tuple(getattr(replay, "notes", ()))
     return Validation(mode, tuple(results), replay.reference_residual(), notes)

@@ -96,12 +96,12 @@ def test_spatial_grasp_under_gravity_converges():
 
 def test_not_settling_is_reported_and_divergence_raises(synergy_grasp):
     replay = SpringReplay(synergy_grasp, max_time=0.05)
-    out = replay.run(dsigma_r=np.ones(1) * 1e-3)
+    out = replay.run(dref=np.ones(1) * 1e-3)
     assert not out.settle.settled and out.settle.velocity > 0
     replay = SpringReplay(synergy_grasp)
     replay.model.opt.timestep = 50.0 / replay.omega_max  # far past the explicit stability limit
     with pytest.raises(SimulationError, match="diverged"):
-        replay.run(dsigma_r=np.ones(1) * 1e-3)
+        replay.run(dref=np.ones(1) * 1e-3)
 
 
 def test_validate_cli_json(capsys):
@@ -114,7 +114,7 @@ def test_validate_cli_json(capsys):
     case = doc["cases"][0]
     assert set(case) >= {"input", "amplitudes", "relative_error", "order", "settled", "residual"}
     assert set(case["input"]) == {"dw", "dsigma_r"}
-    assert set(case["relative_error"]) == set(case["order"]) == {"fc", "u", "q", "tau", "sigma"}
+    assert set(case["relative_error"]) == set(case["order"]) == {"fc", "u", "q", "tau", "sigma", "eta"}
     assert case["relative_error"]["u"] is None  # eq. (33): du = 0, nothing to compare
     assert case["order"]["fc"] >= 1.9 and all(case["settled"])
     assert "settling" in captured.err or "[1/3]" in captured.err  # progress is shown
@@ -123,7 +123,7 @@ def test_validate_cli_json(capsys):
 def test_validate_cli_errors(capsys):
     spec = str(ROOT / "models" / "seed_power_grasp_synergy.toml")
     assert main(["validate", spec, "--dsigma-r", "1,2"]) == 2
-    assert "--dsigma-r has 2 entries; expected 1" in capsys.readouterr().err
+    assert "--dref (dsigma_r) has 2 entries; expected 1" in capsys.readouterr().err
     assert main(["validate", spec, "--subspace", "kinematic_grasp"]) == 2
     assert "is empty (dim 0)" in capsys.readouterr().err
     assert main(["validate", spec, "--amplitudes", "0,-1"]) == 2
