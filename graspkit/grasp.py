@@ -72,7 +72,9 @@ class Grasp:
                 f"  {c.index}: {c.hand_body} -> {c.object_body} at {np.round(c.point, 4).tolist()}, "
                 f"normal {np.round(c.normal, 4).tolist()}, {c.model}, preload {np.round(c.preload, 4).tolist()}"
             )
-        lines.append("stiffness: " + "; ".join(f"{k} {v}" for k, v in self.sources.items()))
+        lines.append("stiffness: " + "; ".join(f"{k} {v}" for k, v in self.sources.items() if k != "actuation"))
+        if "actuation" in self.sources:
+            lines.append(f"actuation chain {self.sources['actuation']}")
         err = self.extraction.error
         if err["Qj"] is not None:
             lines.append(

@@ -124,6 +124,7 @@ class ActuationNetwork:
         self.tau0 = tau0
         nonlinear = synergy is not None and not synergy.is_constant and "joint_elasticity" in self.rows
         self.synergy = synergy if nonlinear else None
+        self._last = None
         if self.synergy is not None:
             self.S0 = synergy.matrix()
             self.Sigma = -np.asarray(fgm.block("synergy_equilibrium", "sigma"))
@@ -131,15 +132,16 @@ class ActuationNetwork:
 
     def solve(self, dq: np.ndarray, dr: np.ndarray) -> dict[str, np.ndarray]:
         rhs = self._Aq @ dq + self._Ar @ dr
-        x = -scipy.linalg.lu_solve(self._lu, rhs)
-        if self.synergy is not None:
-            for _ in range(50):
-                rem = self._remainder(x)
-                x_new = -scipy.linalg.lu_solve(self._lu, rhs + rem)
-                done = np.max(np.abs(x_new - x)) <= 1e-13 * max(float(np.max(np.abs(x_new))), 1e-300)
-                x = x_new
-                if done:
-                    break
+        if self.synergy is None:
+            return self.layout.split(-scipy.linalg.lu_solve(self._lu, rhs))
+        x = self._last if self._last is not None else -scipy.linalg.lu_solve(self._lu, rhs)
+        for _ in range(30):  # chord iterations, warm-started from the previous step's solution
+            x_new = -scipy.linalg.lu_solve(self._lu, rhs + self._remainder(x))
+            done = np.max(np.abs(x_new - x)) <= 1e-12 * max(float(np.max(np.abs(x_new))), 1e-300)
+            x = x_new
+            if done:
+                break
+        self._last = x
         return self.layout.split(x)
 
     def _remainder(self, x: np.ndarray) -> np.ndarray:
