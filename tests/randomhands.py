@@ -24,3 +24,41 @@ def random_model(seed: int, *, spatial: bool, fingers: int, joints: int, synergi
     Sigma = 0.1 * rng.normal(size=(ns, ns)) if synergies is not None and rng.random() < 0.5 else None
     Kc = [spd(rng, s, 50.0) for s in terms["contact_sizes"]]
     return GraspModel(**terms, Kc=Kc, Kq=rng.uniform(1, 20, size=nq), Ks=spd(rng, ns), S=S, Sigma=Sigma)
+
+
+#: every valid actuation chain (graspkit.actuation)
+CHAINS = (
+    ("compliant_joints",),
+    ("hard_synergy",),
+    ("compliant_joints", "hard_synergy"),
+    ("hard_synergy", "compliant_synergy"),
+    ("compliant_joints", "hard_synergy", "compliant_synergy"),
+    ("adaptive_synergy",),
+    ("compliant_joints", "adaptive_synergy"),
+)
+
+
+def random_chain_model(seed: int, parts, *, spatial: bool = False, fingers: int = 2, joints: int = 3,
+                       synergies: int = 2) -> GraspModel:
+    """A random hand actuated by the chain ``parts``, with random parameters for each part."""
+    rng = np.random.default_rng(seed)
+    if spatial:
+        terms = random_spatial_hand(rng, fingers=fingers, joints=joints).terms()
+    else:
+        terms = random_planar_hand(rng, fingers=fingers, joints=joints, soft=True)
+    nq = terms["J"].shape[1]
+    ns = min(synergies, nq)
+    params = {}
+    if "compliant_joints" in parts:
+        params["Kq"] = rng.uniform(1, 20, size=nq)
+    if "hard_synergy" in parts:
+        params["S"] = rng.normal(size=(nq, ns))
+        params["Sigma"] = 0.1 * rng.normal(size=(ns, ns)) if rng.random() < 0.5 else None
+    if "compliant_synergy" in parts:
+        params["Ks"] = spd(rng, ns)
+    if "adaptive_synergy" in parts:
+        params["R"] = rng.normal(size=(ns, nq))
+        params["Kt"] = rng.uniform(5, 50, size=ns)
+        params["Ke"] = rng.uniform(0.5, 5, size=nq) if rng.random() < 0.7 else None
+    Kc = [spd(rng, s, 50.0) for s in terms["contact_sizes"]]
+    return GraspModel(**terms, Kc=Kc, actuation=parts, **params)

@@ -54,7 +54,7 @@ def test_spec_analyzes_with_full_row_rank(path):
     result = analysis.analyze(grasp.model, inputs=grasp.inputs)
     assert result.decomposition.rank == result.fgm.shape[0]
     assert result.canonical.residual < 1e-10
-    assert result.decomposition.solution_space_dim == grasp.model.sizes["w"] + grasp.model.sizes["sigma"]
+    assert result.decomposition.solution_space_dim == grasp.model.sizes["w"] + grasp.model.sizes[grasp.model.actuation.reference]
 
 
 @pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])

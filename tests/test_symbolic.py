@@ -12,7 +12,8 @@ import sympy as sp
 from graspkit import NoPivotError, assemble_fgm, canonical_form
 from graspkit.cli import main
 from graspkit.symbolic import evaluate, symbolic_gerome_b
-from randomhands import random_model
+from graspkit.actuation import PARAMETERS
+from randomhands import CHAINS, random_chain_model, random_model
 
 
 def interpret(e, values, sizes):
@@ -113,3 +114,38 @@ def test_the_readme_forms_of_rf_and_cg(seed):
     H = Ka + J.T @ Kc @ J + m.Qj
     Kg = Ko - G @ Kc @ J @ inv(H) @ (J.T @ Kc @ G.T - m.Uj)
     np.testing.assert_allclose(inv(Kg), cf.grasp_compliance, atol=1e-8 * max(1, np.abs(inv(Kg)).max()))
+
+
+@pytest.mark.parametrize("parts", CHAINS, ids=["-".join(p) for p in CHAINS])
+@pytest.mark.parametrize("force_input", [False, True])
+def test_every_chain_symbolic_equals_numeric(parts, force_input):
+    """Symbolic GEROME-B on every actuation chain, both second inputs: each block, evaluated
+    here, equals the numeric canonical form of a random hand with that chain."""
+    model = random_chain_model(3, parts, fingers=2, joints=3, synergies=2)
+    act = model.actuation
+    inputs = ("w", act.force if force_input else act.reference)
+    sc = symbolic_gerome_b(inputs=inputs, actuation_parts=parts)
+    assert sc.actuation == act.parts
+    cf = canonical_form(assemble_fgm(model), inputs=inputs)
+    symbol = {name: s for name, (s, _, _) in PARAMETERS.items()}
+    values = {symbol[n]: np.asarray(v) for n, v in model.parameters().items()}
+    size_of = model.size_of
+    sizes = {"c": size_of["fc"], "n_q": size_of["q"], "n_sigma": size_of["sigma"], "n_w": size_of["w"]}
+    for name, table, numeric in (("W", sc.W, cf.W), ("R", sc.R, cf.R)):
+        assert set(table) == set(numeric)
+        for x, expr in table.items():
+            scale = max(1.0, np.max(np.abs(numeric[x])))
+            np.testing.assert_allclose(interpret(expr, values, sizes), numeric[x], atol=1e-8 * scale,
+                                       err_msg=f"{parts} {name}_{x}")
+
+
+def test_symbolic_cli_for_a_chain(capsys):
+    assert main(["symbolic", "--actuation", "compliant_joints,adaptive_synergy", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["R"]) == {"fc", "tau", "eta", "u", "q", "q_r"}
+    assert "R.T*K_t" in doc["R"]["fc"] and "K_e" in doc["R"]["fc"]
+    assert main(["symbolic", "--actuation", "hard_synergy"]) == 0
+    out = capsys.readouterr().out
+    assert "hard_synergy, inputs dw, dsigma" in out and "C_g = -W_u = -(-G*K_c*G.T + U_g)**(-1)" in out
+    assert main(["symbolic", "--actuation", "compliant_synergy"]) == 2
+    assert "compliant_synergy must follow hard_synergy" in capsys.readouterr().err
