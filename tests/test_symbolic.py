@@ -149,3 +149,16 @@ def test_symbolic_cli_for_a_chain(capsys):
     assert "hard_synergy, inputs dw, dsigma" in out and "C_g = -W_u = -(-G*K_c*G.T + U_g)**(-1)" in out
     assert main(["symbolic", "--actuation", "compliant_synergy"]) == 2
     assert "compliant_synergy must follow hard_synergy" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_readme_form_of_the_adaptive_rf(seed):
+    m = random_chain_model(seed, ("adaptive_synergy",), spatial=bool(seed % 2), synergies=2)
+    cf = canonical_form(assemble_fgm(m))
+    inv = np.linalg.inv
+    Ko = m.G @ m.Kc @ m.G.T - m.Ug
+    V = inv(Ko) @ m.G @ m.Kc @ m.J
+    P = m.Kc @ (m.J - m.G.T @ V)
+    U = m.Qj + m.J.T @ m.Kc @ m.J - (m.J.T @ m.Kc @ m.G.T - m.Uj) @ V
+    Rf = -P @ inv(U + m.Ke + m.R.T @ m.Kt @ m.R) @ m.R.T @ m.Kt
+    np.testing.assert_allclose(Rf, cf.controllable_internal_forces, atol=1e-8 * max(1, np.abs(Rf).max()))
