@@ -6,6 +6,8 @@ The pipeline, one module a stage:
                   virtual chain, contacts), :mod:`graspkit.matrixfile` (``.npz`` / ``.mat``)
 - extraction      :mod:`graspkit.contacts` (contact models and frames), :mod:`graspkit.extraction`
                   (G, J, Q_j, U_j, U_g), :mod:`graspkit.grasp` (spec -> grasp model)
+- actuation       :mod:`graspkit.actuation` (chains of parts, Sec. 6), :mod:`graspkit.synergy`
+                  (configuration-dependent synergies), :mod:`graspkit.couplings` (from the MJCF)
 - FGM             :mod:`graspkit.model`, :mod:`graspkit.stiffness`, :mod:`graspkit.fgm` (eq. 14)
 - canonical form  :mod:`graspkit.canonical` (eqs. 16-21), :mod:`graspkit.gerome` (Algorithm 1)
 - decomposition   :mod:`graspkit.linalg`, :mod:`graspkit.decomposition` (Sec. 4)
@@ -17,8 +19,9 @@ The pipeline, one module a stage:
 ``import graspkit`` loads the algebra only: nothing here imports MuJoCo or Rerun.
 """
 
+from .actuation import PARTS, Actuation, actuation
 from .canonical import CanonicalForm, canonical_form
-from .decomposition import TASKS, Decomposition, Subspace, Task, decompose, solution_space
+from .decomposition import TASKS, Decomposition, Subspace, Task, decompose, solution_space, tasks_for
 from .errors import (
     GraspkitError,
     InputError,
@@ -40,6 +43,10 @@ __all__ = [
     "assemble_fgm",
     "VARIABLES",
     "EQUATIONS",
+    "PARTS",
+    "Actuation",
+    "actuation",
+    "tasks_for",
     "CanonicalForm",
     "canonical_form",
     "gerome_b",

@@ -226,9 +226,9 @@ def _build(parts: tuple[str, ...]) -> Actuation:
     terminal = None
     level_disp: list[str] = []
 
-    def with_term(i: int, variable: str, recipe: Recipe) -> None:
+    def with_term(i: int, variable: str, recipe: Recipe, number: str = "") -> None:
         e = equations[i]
-        equations[i] = Equation(e.name, e.size, e.number, e.terms + ((variable, recipe),), e.pivot, e.stage)
+        equations[i] = Equation(e.name, e.size, e.number + number, e.terms + ((variable, recipe),), e.pivot, e.stage)
 
     def name_reference(name: str) -> None:  # the pending reference becomes a variable
         nonlocal pending, disp
@@ -246,7 +246,7 @@ def _build(parts: tuple[str, ...]) -> Actuation:
             variables.update(eta="sigma", sigma="sigma")
             if pending is not None:  # eq. (11) substituted into the spring before it
                 i, coef = pending
-                with_term(i, "sigma", lambda p, I, coef=coef: coef(p, I) @ p["S"])
+                with_term(i, "sigma", lambda p, I, coef=coef: coef(p, I) @ p["S"], "+(11)")
                 pending = None
             else:  # rigid joints: the synergy is a kinematic constraint
                 equations.append(Equation("synergy_kinematics", "q", "(11)", (

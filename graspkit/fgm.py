@@ -41,23 +41,8 @@ EQUATIONS: tuple[str, ...] = (
     "synergy_equilibrium",
     "synergy_elasticity",
 )
-EQUATION_NUMBERS = {
-    "object_equilibrium": "(2)",
-    "hand_equilibrium": "(8)",
-    "contact_law": "(9)",
-    "joint_elasticity": "(10)+(11)",
-    "synergy_equilibrium": "(12)",
-    "synergy_elasticity": "(13)",
-}
-#: the variable whose size each equation block has
-EQUATION_SIZE_OF = {
-    "object_equilibrium": "w",
-    "hand_equilibrium": "q",
-    "contact_law": "fc",
-    "joint_elasticity": "q",
-    "synergy_equilibrium": "sigma",
-    "synergy_elasticity": "sigma",
-}
+#: the paper's equation number of each row block of eq. (14)
+EQUATION_NUMBERS = {e.name: e.number for e in actuation().equations}
 
 
 @dataclass(frozen=True)

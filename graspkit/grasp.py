@@ -15,11 +15,10 @@ the reference torque tau0 = J^T fc.
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import importlib.util
 
 import mujoco
 import numpy as np
@@ -28,7 +27,13 @@ from .actuation import SOFT_SYNERGY, actuation
 from .contacts import ContactInfo, contact_frame
 from .couplings import Coupling, mjcf_coupling, position_kp
 from .errors import InputError, SceneError, SpecError
-from .extraction import Extraction, Kinematics, MaterialContact, extract, material_contacts
+from .extraction import (
+    Extraction,
+    Kinematics,
+    MaterialContact,
+    extract,
+    material_contacts,
+)
 from .model import GraspModel
 from .scene import Scene, load_scene, normal_stiffness, pair_wrench
 from .spec import GraspSpec, load_spec

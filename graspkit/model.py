@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .actuation import PARAMETERS, PART_PARAMETERS, Actuation, actuation
+from .actuation import PART_PARAMETERS, Actuation, actuation
 from .errors import InputError, ShapeError
 from .stiffness import as_stiffness
 

@@ -207,8 +207,8 @@ class ValidationRecording:
         self.rec.log_bodies(replay.data)
         points, forces = replay.world_forces(state["fc"])
         self.rec.log_contacts("simulated", points, forces, SIMULATED)
-        qfrc = replay.data.qfrc_applied[replay.dofs]
-        self.rec.scalar(f"residual/{self._label}", float(np.max(np.abs(qfrc))))
+        residual = state.get("residual", replay.data.qfrc_applied[replay.dofs])  # rigid joints: the reduced one
+        self.rec.scalar(f"residual/{self._label}", float(np.max(np.abs(residual))))
 
     def finish(self, validation) -> None:
         rec = self.rec

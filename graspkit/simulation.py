@@ -439,7 +439,7 @@ class SpringReplay:
             qfrc[:] = 0.0
             state = self._state_forces(dw, dref, qfrc)
             r, act = self._reduced(dsigma, dref, qfrc)
-            state.update(act)
+            state.update(act, residual=r)
             residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v))) if v.size else 0.0
             if not (np.isfinite(residual) and np.isfinite(velocity)):
                 raise SimulationError(f"the replay diverged at t = {t:.4g} s (non-finite forces)")
@@ -541,5 +541,5 @@ class SpringReplay:
 
     def _outputs(self, state: dict) -> dict:
         out = {"fc": state["fc"] - self.fc0, "u": state["u"], "q": state["q"] - self.q_ref}
-        out.update({k[1:]: v for k, v in state.items() if k.startswith("d")})
+        out.update({k[1:]: v for k, v in state.items() if k[0] == "d" and k[1:] not in out})
         return out

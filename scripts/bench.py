@@ -89,8 +89,9 @@ def analysis(grasp, repeat: int) -> float:
         ex = extract(kin, list(grasp.material), grasp.fc, step=spec.extraction.step,
                      error_estimate=spec.extraction.error_estimate, point=spec.conventions.jacobian,
                      wrench=spec.conventions.wrench)
-        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, S=gm.S, Kc=gm.Kc, Kq=gm.Kq, Ks=gm.Ks,
-                           contact_sizes=gm.contact_sizes)
+        params = {k: v for k, v in gm.parameters().items() if k not in ("G", "J", "Qj", "Uj", "Ug")}
+        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, **params, contact_sizes=gm.contact_sizes,
+                           actuation=gm.actuation)
         fgm = assemble_fgm(model)
         decompose(fgm, canonical=canonical_form(fgm))
 

@@ -1,10 +1,10 @@
 """Random grasp models for property tests: random hands, stiffnesses, synergies and preload."""
 
 import numpy as np
-
-from graspkit import GraspModel
 from planar import random_planar_hand
 from spatial import random_spatial_hand
+
+from graspkit import GraspModel
 
 
 def spd(rng, n, scale=10.0):

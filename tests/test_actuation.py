@@ -8,11 +8,18 @@ import pytest
 import scipy.linalg
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from randomhands import CHAINS, random_chain_model
 
-from graspkit import InputError, SingularFGMError, assemble_fgm, canonical_form, decompose, gerome_b
+from graspkit import (
+    InputError,
+    SingularFGMError,
+    assemble_fgm,
+    canonical_form,
+    decompose,
+    gerome_b,
+)
 from graspkit.actuation import actuation
 from graspkit.decomposition import TASKS
-from randomhands import CHAINS, random_chain_model
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 chains = st.sampled_from(CHAINS)

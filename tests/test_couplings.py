@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 
 from graspkit import GraspModel
-from graspkit.errors import SpecError
 from graspkit.cli import main
-from graspkit.errors import SceneError
+from graspkit.errors import SceneError, SpecError
 from graspkit.grasp import load_grasp
 from graspkit.synergy import SynergyMap
 from graspkit.validation import validate
@@ -105,10 +104,10 @@ def test_a_spec_overrides_the_mjcf_chain_and_matrices(tmp_path):
      "[tendon] is given but actuation.parts"),
     ('[stiffness]\nkc = 10.0\nks = 2.0\nkq = 1.0\n[actuation]\nparts = ["compliant_joints"]\n',
      "stiffness.ks given, but the actuation compliant_joints has no compliant_synergy"),
-    ('[stiffness]\nkc = 10.0\nks = 1.0\n[synergy]\nfunction = "nowhere.py:S"\n[actuation]\nparts = ["soft_synergy"]\n'
-     "[stiffness]\n", "not valid TOML"),
-    ('[stiffness]\nkc = 10.0\nkq = 1.0\nks = 1.0\n[synergy]\nfunction = "nowhere.py:S"\n'
-     '[actuation]\nparts = ["soft_synergy"]\n', "no such file"),
+    ('[stiffness]\nkc = 10.0\nkq = 1.0\nks = 1.0\n[synergy]\nfunction = "nowhere.py:S"\n[actuation]\nparts = ["soft_synergy"]\n',
+     "no such file"),
+    ('[stiffness]\nkc = 10.0\nkq = 1.0\nks = 1.0\n[synergy]\nfunction = "seed_curved_synergy.py"\n',
+     "expected 'file.py:function_name'"),
     ('[stiffness]\nkc = 10.0\n[actuation]\nparts = ["adaptive"]\n', "actuation part 'adaptive' is unknown"),
 ])
 def test_spec_errors_name_the_field(tmp_path, text, message):
