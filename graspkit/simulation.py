@@ -420,53 +420,48 @@ class SpringReplay:
         parts.append(qfrc[self.object_dofs])
         return np.concatenate(parts), act
 
-    def _run_rigid(self, dw, dref, tol, progress, on_frame, frame_every):
+    # --- stepping: MuJoCo's integrator on free joints, graspkit's on rigid ones ----------------
+    def _begin(self) -> None:
         m, d = self.model, self.data
-        x, v = np.zeros(self.ncoord), np.zeros(self.ncoord)
-        dt = float(m.opt.timestep)
-        Minv_dt = dt * np.linalg.inv(self._M)
-        t, steps, next_frame = 0.0, 0, 0.0
-        settled = False
-        residual = velocity = ex = ev = np.inf
-        start = last_report = _time.perf_counter()
-        max_steps = int(np.ceil(self.max_time / dt)) + 1
-        state: dict = {}
-        while t < self.max_time and steps < max_steps:
-            dsigma = self._place(x, dref)
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            qfrc = d.qfrc_applied
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self.qpos_ref
+        if self.rigid:
+            self._x, self._v, self._t = np.zeros(self.ncoord), np.zeros(self.ncoord), 0.0
+            self._Minv_dt = float(m.opt.timestep) * np.linalg.inv(self._M)
+
+    def _evaluate(self, dw, dref) -> tuple[float, dict, np.ndarray, np.ndarray]:
+        """(time, state, static residual, velocity) at the current state, with every model force
+        in qfrc_applied."""
+        m, d = self.model, self.data
+        qfrc = d.qfrc_applied
+        if not self.rigid:
+            mujoco.mj_step1(m, d)
             qfrc[:] = 0.0
             state = self._state_forces(dw, dref, qfrc)
-            r, act = self._reduced(dsigma, dref, qfrc)
-            state.update(act, residual=r)
-            residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v))) if v.size else 0.0
-            if not (np.isfinite(residual) and np.isfinite(velocity)):
-                raise SimulationError(f"the replay diverged at t = {t:.4g} s (non-finite forces)")
-            if on_frame is not None and t >= next_frame:
-                on_frame(t, self, state)
-                next_frame += frame_every or 0.0
-            ev = velocity / self.omega_min
-            if ev <= tol:
-                ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, r))))
-                if ex <= tol and steps > 0:
-                    settled = True
-                    break
-            v = v + Minv_dt @ (r - self.C @ v)
-            x = x + dt * v
-            t += dt
-            steps += 1
-            now = _time.perf_counter()
-            if progress is not None and now - last_report > 1.0:
-                progress(f"settling: t = {t:.3g} s of at most {self.max_time:.3g} s, "
-                         f"velocity x time constant {ev:.1e} (tolerance {tol:.1e})")
-                last_report = now
-        if on_frame is not None:
-            on_frame(t, self, state)
-        if not np.isfinite(ex):
-            ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, r))))
-        wall = _time.perf_counter() - start
-        return state, Settle(settled, float(t), steps, residual, velocity, ex, ev, tol, wall)
+            return d.time, state, self._residual(qfrc), d.qvel[self.dofs]
+        dsigma = self._place(self._x, dref)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        qfrc[:] = 0.0
+        state = self._state_forces(dw, dref, qfrc)
+        r, act = self._reduced(dsigma, dref, qfrc)
+        state.update(act, residual=r)
+        return self._t, state, r, self._v
+
+    def _advance(self, r: np.ndarray, v: np.ndarray, steps: int) -> None:
+        m, d = self.model, self.data
+        if self.rigid:  # semi-implicit Euler on the reduced coordinates
+            self._v = v + self._Minv_dt @ (r - self.C @ v)
+            self._x = self._x + float(m.opt.timestep) * self._v
+            self._t += float(m.opt.timestep)
+            return
+        d.qfrc_applied[self.dofs] -= self.C @ v
+        mujoco.mj_step2(m, d)
+        if d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number:  # MuJoCo resets the state (and time)
+            raise SimulationError(
+                f"the replay diverged after {steps} steps (MuJoCo: bad acceleration, state reset); "
+                f"time step {m.opt.timestep:.3g} s against the fastest mode's period {2 * np.pi / self.omega_max:.3g} s"
+            )
 
     # --- running ----------------------------------------------------------------------------
     def run(
@@ -484,33 +479,24 @@ class SpringReplay:
         ``on_frame(t, replay, state)`` is called every ``frame_every`` seconds of simulated
         time (for recordings); ``progress`` receives a line about every second of wall time.
         """
-        m, d = self.model, self.data
+        m = self.model
         dw = np.zeros_like(self.w0) if dw is None else np.asarray(dw, dtype=float)
         dref = np.zeros(self.nref) if dref is None else np.asarray(dref, dtype=float)
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = self.qpos_ref
+        self._begin()
         tol = self.tolerance * self.displacement_scale(dw, dref)
-        if self.rigid:
-            state, settle = self._run_rigid(dw, dref, tol, progress, on_frame, frame_every)
-            return Replay(self._outputs(state), settle)
-        qfrc = d.qfrc_applied
         steps, start, last_report, next_frame = 0, _time.perf_counter(), _time.perf_counter(), 0.0
         settled = False
-        residual = velocity = ex = ev = np.inf
+        t, residual, velocity, ex, ev = 0.0, np.inf, np.inf, np.inf, np.inf
         state: dict = {}
+        r = np.zeros(0)
         max_steps = int(np.ceil(self.max_time / m.opt.timestep)) + 1
-        bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
-        while d.time < self.max_time and steps < max_steps:
-            mujoco.mj_step1(m, d)
-            qfrc[:] = 0.0
-            state = self._state_forces(dw, dref, qfrc)
-            r = self._residual(qfrc)
-            v = d.qvel[self.dofs]
-            residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v)))
+        while t < self.max_time and steps < max_steps:
+            t, state, r, v = self._evaluate(dw, dref)
+            residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v))) if v.size else 0.0
             if not (np.isfinite(residual) and np.isfinite(velocity)):
-                raise SimulationError(f"the replay diverged at t = {d.time:.4g} s (non-finite forces)")
-            if on_frame is not None and d.time >= next_frame:
-                on_frame(d.time, self, state)
+                raise SimulationError(f"the replay diverged at t = {t:.4g} s (non-finite forces)")
+            if on_frame is not None and t >= next_frame:
+                on_frame(t, self, state)
                 next_frame += frame_every or 0.0
             ev = velocity / self.omega_min
             if ev <= tol:
@@ -518,26 +504,21 @@ class SpringReplay:
                 if ex <= tol and steps > 0:
                     settled = True
                     break
-            qfrc[self.dofs] -= self.C @ v
-            mujoco.mj_step2(m, d)
-            if d.warning[bad].number:  # MuJoCo resets the state (and time) when it diverges
-                raise SimulationError(
-                    f"the replay diverged after {steps} steps (MuJoCo: bad acceleration, state reset); "
-                    f"time step {m.opt.timestep:.3g} s against the fastest mode's period {2 * np.pi / self.omega_max:.3g} s"
-                )
+            self._advance(r, v, steps)
+            t = self._t if self.rigid else self.data.time
             steps += 1
             now = _time.perf_counter()
             if progress is not None and now - last_report > 1.0:
-                progress(f"settling: t = {d.time:.3g} s of at most {self.max_time:.3g} s, "
+                progress(f"settling: t = {t:.3g} s of at most {self.max_time:.3g} s, "
                          f"velocity x time constant {ev:.1e} (tolerance {tol:.1e})")
                 last_report = now
         state = self._final_state(dw, dref, state)
         if on_frame is not None:
-            on_frame(d.time, self, state)
+            on_frame(t, self, state)
+        if not np.isfinite(ex) and r.size:
+            ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, r))))
         wall = _time.perf_counter() - start
-        if not np.isfinite(ex):
-            ex = float(np.max(np.abs(scipy.linalg.lu_solve(self._Kt, self._residual(qfrc)))))
-        return Replay(self._outputs(state), Settle(settled, float(d.time), steps, residual, velocity, ex, ev, tol, wall))
+        return Replay(self._outputs(state), Settle(settled, float(t), steps, residual, velocity, ex, ev, tol, wall))
 
     def _outputs(self, state: dict) -> dict:
         out = {"fc": state["fc"] - self.fc0, "u": state["u"], "q": state["q"] - self.q_ref}

@@ -12,12 +12,16 @@ def spd(rng, n, scale=10.0):
     return scale * (A @ A.T / n + 0.5 * np.eye(n))
 
 
+def random_terms(rng, *, spatial: bool, fingers: int, joints: int) -> dict:
+    """G, J, the preload terms and the contact sizes of a random planar or spatial hand."""
+    if spatial:
+        return random_spatial_hand(rng, fingers=fingers, joints=joints).terms()
+    return random_planar_hand(rng, fingers=fingers, joints=joints, soft=True)
+
+
 def random_model(seed: int, *, spatial: bool, fingers: int, joints: int, synergies: int | None) -> GraspModel:
     rng = np.random.default_rng(seed)
-    if spatial:
-        terms = random_spatial_hand(rng, fingers=fingers, joints=joints).terms()
-    else:
-        terms = random_planar_hand(rng, fingers=fingers, joints=joints, soft=True)
+    terms = random_terms(rng, spatial=spatial, fingers=fingers, joints=joints)
     nq = terms["J"].shape[1]
     ns = nq if synergies is None else min(synergies, nq)
     S = np.eye(nq) if synergies is None else rng.normal(size=(nq, ns))
@@ -42,10 +46,7 @@ def random_chain_model(seed: int, parts, *, spatial: bool = False, fingers: int 
                        synergies: int = 2) -> GraspModel:
     """A random hand actuated by the chain ``parts``, with random parameters for each part."""
     rng = np.random.default_rng(seed)
-    if spatial:
-        terms = random_spatial_hand(rng, fingers=fingers, joints=joints).terms()
-    else:
-        terms = random_planar_hand(rng, fingers=fingers, joints=joints, soft=True)
+    terms = random_terms(rng, spatial=spatial, fingers=fingers, joints=joints)
     nq = terms["J"].shape[1]
     ns = min(synergies, nq)
     params = {}
