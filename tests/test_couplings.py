@@ -144,3 +144,25 @@ def test_analyze_json_reports_the_actuation(capsys):
     # torque-controlled joints leave the kinematic grasp displacements of this hand unresisted
     assert main(["analyze", str(MODELS / "seed_compliant_joints.toml"), "--dtau", "1,0,0,0,0,0,0,0"]) == 2
     assert "no canonical form for inputs dw, dtau" in capsys.readouterr().err
+
+
+def test_a_chain_round_trips_through_a_matrix_file(tmp_path, capsys):
+    out = tmp_path / "adaptive.npz"
+    assert main(["extract", str(MODELS / "seed_adaptive_synergy.toml"), "-o", str(out)]) == 0
+    assert main(["analyze", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["actuation"] == ["adaptive_synergy"] and doc["sizes"]["sigma_r"] == 1
+    from graspkit.matrixfile import load_matrix_file
+
+    back = load_matrix_file(out)
+    np.testing.assert_array_equal(back.R, [[-0.65, 0, -0.32, -0.40, 0.65, 0, 0.32, 0.40]])
+    np.testing.assert_array_equal(back.Ke, 10.0 * np.eye(8))
+
+
+def test_contacts_mode_refuses_rigid_joints():
+    from graspkit.contactsim import ContactReplay
+    from graspkit.simulation import SimulationError
+
+    grasp = load_grasp(MODELS / "seed_coupled_joints.toml", **QUIET)
+    with pytest.raises(SimulationError, match="ties the joints to the synergy .use spring mode."):
+        ContactReplay(grasp)
