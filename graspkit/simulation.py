@@ -136,7 +136,7 @@ class ActuationNetwork:
             return self.layout.split(-scipy.linalg.lu_solve(self._lu, rhs))
         x = self._last if self._last is not None else -scipy.linalg.lu_solve(self._lu, rhs)
         for _ in range(30):  # chord iterations, warm-started from the previous step's solution
-            x_new = -scipy.linalg.lu_solve(self._lu, rhs + self._remainder(x))
+            x_new = -scipy.linalg.lu_solve(self._lu, rhs + self._remainder(x, dr))
             done = np.max(np.abs(x_new - x)) <= 1e-12 * max(float(np.max(np.abs(x_new))), 1e-300)
             x = x_new
             if done:
@@ -144,10 +144,11 @@ class ActuationNetwork:
         self._last = x
         return self.layout.split(x)
 
-    def _remainder(self, x: np.ndarray) -> np.ndarray:
+    def _remainder(self, x: np.ndarray, dr: np.ndarray) -> np.ndarray:
         """The non-linear parts of the joint spring and the synergy equilibrium (rows of A)."""
         v = self.layout.split(x)
-        ds, dtau = v["sigma"], v["tau"]
+        ds = v["sigma"] if "sigma" in v else dr  # dsigma is the reference input of a chain ending on it
+        dtau = v["tau"]
         rem = np.zeros(self.rows.total)
         rem[self.rows.slice("joint_elasticity")] = -self.Kq @ (self.synergy.psi(ds) - self.S0 @ ds)
         S = self.synergy._value(ds)

@@ -166,3 +166,14 @@ def test_contacts_mode_refuses_rigid_joints():
     grasp = load_grasp(MODELS / "seed_coupled_joints.toml", **QUIET)
     with pytest.raises(SimulationError, match="ties the joints to the synergy .use spring mode."):
         ContactReplay(grasp)
+
+
+def test_a_configuration_dependent_hard_synergy_on_compliant_joints_validates(tmp_path):
+    """compliant_joints -> hard_synergy with S(sigma): dsigma is the (position-controlled) input."""
+    (tmp_path / "curved.py").write_text((MODELS / "seed_curved_synergy.py").read_text())
+    path = write_spec(tmp_path, '[stiffness]\nkc = 10.0\n[actuation]\nparts = ["compliant_joints", "hard_synergy"]\n'
+                      '[synergy]\nfunction = "curved.py:S"\n', mjcf="seed_power_grasp.xml")
+    grasp = load_grasp(path, **QUIET)
+    assert grasp.model.actuation.reference == "sigma" and np.any(grasp.model.Sigma)
+    v = validate(grasp, cases=[("dsigma", np.zeros(3), np.ones(1))], amplitudes=(1e-2, 3e-3, 1e-3))
+    assert v.all_settled and min(o for o in v.cases[0].order.values() if o is not None) >= 1.9
