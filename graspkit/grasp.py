@@ -193,13 +193,11 @@ def _actuation(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, n
         params["Kq"] = _kq(spec, scene, sources)
     if "S" in act.parameters:
         synergy = _synergy(spec, coupling, nq, joints, sources)
-        params["S"] = synergy.matrix() if synergy is not None else None
-        if synergy is not None:
-            Sigma, err = synergy.sigma_term(tau0)
-            params["Sigma"] = Sigma
-            if np.any(Sigma):
-                notes.append(f"configuration-dependent synergy: Sigma = d(S^T tau)/dsigma at tau0 = J^T fc "
-                             f"(error estimate {err:.1e})")
+        params["S"] = synergy.matrix()
+        params["Sigma"], err = synergy.sigma_term(tau0)
+        if np.any(params["Sigma"]):
+            notes.append(f"configuration-dependent synergy: Sigma = d(S^T tau)/dsigma at tau0 = J^T fc "
+                         f"(error estimate {err:.1e})")
     if "Ks" in act.parameters:
         if spec.stiffness.ks is not None:
             params["Ks"], sources["Ks"] = spec.stiffness.ks, "from the spec"
@@ -235,19 +233,19 @@ def _actuation(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, n
             else:
                 params[key] = None
                 sources[key] = "zero (no return springs)"
-    unused = [name for name, given in (("ks", spec.stiffness.ks), ("kq", spec.stiffness.kq), ("kt", spec.stiffness.kt),
-                                       ("ke", spec.stiffness.ke)) if given is not None
-              and {"ks": "Ks", "kq": "Kq", "kt": "Kt", "ke": "Ke"}[name] not in act.parameters]
+    owners = {"kq": ("Kq", "compliant_joints"), "ks": ("Ks", "compliant_synergy"), "kt": ("Kt", "adaptive_synergy"),
+              "ke": ("Ke", "adaptive_synergy")}
+    unused = [key for key, (name, _) in owners.items()
+              if getattr(spec.stiffness, key) is not None and name not in act.parameters]
     if unused:
-        owners = {"ks": "compliant_synergy", "kq": "compliant_joints", "kt": "adaptive_synergy", "ke": "adaptive_synergy"}
         raise SpecError(
             f"{spec.path}: stiffness.{', stiffness.'.join(unused)} given, but the actuation {act.describe()} has no "
-            + ", ".join(sorted({owners[u] for u in unused}))
+            + ", ".join(sorted({owners[u][1] for u in unused}))
         )
     return params, synergy
 
 
-def _synergy(spec, coupling: Coupling | None, nq: int, joints: str, sources: dict) -> SynergyMap | None:
+def _synergy(spec, coupling: Coupling | None, nq: int, joints: str, sources: dict) -> SynergyMap:
     S = spec.actuation.S
     if S is not None:
         if S.shape[0] != nq:

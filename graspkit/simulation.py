@@ -151,7 +151,7 @@ class ActuationNetwork:
         dtau = v["tau"]
         rem = np.zeros(self.rows.total)
         rem[self.rows.slice("joint_elasticity")] = -self.Kq @ (self.synergy.psi(ds) - self.S0 @ ds)
-        S = self.synergy._value(ds)
+        S = self.synergy.at(ds)
         rem[self.rows.slice("synergy_equilibrium")] = -(
             S.T @ (self.tau0 + dtau) - self.S0.T @ self.tau0 - self.S0.T @ dtau - self.Sigma @ ds)
         return rem
@@ -409,7 +409,7 @@ class SpringReplay:
         """(generalized force on the coordinates, the actuation's deviations) for the joint-space
         forces ``qfrc`` of the contacts and the wrench."""
         f_hand = qfrc[self.hand_dofs]
-        S = self.synergy._value(dsigma)
+        S = self.synergy.at(dsigma)
         parts, act = [], {}
         if self.sigma_free:
             deta = self.grasp.model.Ks @ (dref - dsigma)

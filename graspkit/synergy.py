@@ -43,7 +43,8 @@ class SynergyMap:
     #: S does not depend on sigma (psi is linear)
     is_constant: bool = False
 
-    def _value(self, dsigma) -> np.ndarray:
+    def at(self, dsigma) -> np.ndarray:
+        """S at the deviation ``dsigma`` from the reference, (#q, #sigma), checked."""
         try:
             value = np.asarray(self.S(np.asarray(dsigma, dtype=float)), dtype=float)
         except Exception as exc:  # a user's function: say whose it is
@@ -58,7 +59,7 @@ class SynergyMap:
         return value
 
     def matrix(self) -> np.ndarray:
-        return self._value(np.zeros(self.n))
+        return self.at(np.zeros(self.n))
 
     def derivative_at_reference(self, step: float = DEFAULT_STEP) -> tuple[np.ndarray, float]:
         """(dS/dsigma at the reference (#q, #sigma, #sigma), error estimate)."""
@@ -70,7 +71,7 @@ class SynergyMap:
             for j in range(self.n):
                 e = np.zeros(self.n)
                 e[j] = h
-                cols.append((self._value(e) - self._value(-e)) / (2 * h))
+                cols.append((self.at(e) - self.at(-e)) / (2 * h))
             return np.stack(cols, axis=-1)
 
         coarse, fine = central(step), central(step / 2)
@@ -88,7 +89,7 @@ class SynergyMap:
         if self.map is not None:
             return np.asarray(self.map(dsigma), dtype=float)
         t = 0.5 * (_NODES + 1.0)
-        return sum(0.5 * w * (self._value(ti * dsigma) @ dsigma) for ti, w in zip(t, _WEIGHTS))
+        return sum(0.5 * w * (self.at(ti * dsigma) @ dsigma) for ti, w in zip(t, _WEIGHTS))
 
     @classmethod
     def constant(cls, S) -> "SynergyMap":
