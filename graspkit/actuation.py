@@ -141,9 +141,6 @@ class Actuation:
     def equation_names(self) -> tuple[str, ...]:
         return tuple(e.name for e in self.equations)
 
-    def size_key(self, variable: str) -> str:
-        return dict(self.variables)[variable]
-
     @property
     def input_choices(self) -> tuple[tuple[str, str], tuple[str, str]]:
         """Footnote 5: (dw or du) and (the reference or the actuation force)."""
@@ -152,12 +149,6 @@ class Actuation:
     @property
     def default_inputs(self) -> tuple[str, str]:
         return "w", self.reference
-
-    def equation(self, name: str) -> Equation:
-        for e in self.equations:
-            if e.name == name:
-                return e
-        raise InputError(f"unknown equation {name!r}; the equations are {', '.join(self.equation_names)}")
 
     def describe(self) -> str:
         return " -> ".join(self.parts)

@@ -120,7 +120,6 @@ class ActuationNetwork:
         tau = self.layout.slice("tau")
         self.joint_stiffness = -scipy.linalg.lu_solve(self._lu, self._Aq)[tau]
         self.input_torque = -scipy.linalg.lu_solve(self._lu, self._Ar)[tau]
-        self.reference = act.reference
         self.tau0 = tau0
         nonlinear = synergy is not None and not synergy.is_constant and "joint_elasticity" in self.rows
         self.synergy = synergy if nonlinear else None
