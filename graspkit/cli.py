@@ -204,27 +204,18 @@ def cmd_extract(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    import numpy as np
-
     from .grasp import load_grasp
-    from .validation import DEFAULT_AMPLITUDES, subspace_cases, validate
+    from .validation import DEFAULT_AMPLITUDES, input_cases, subspace_cases, validate
 
     _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
-    ref = grasp.model.actuation.reference
-    nw, ns = grasp.model.sizes["w"], grasp.model.sizes[ref]
     cases = None
     if args.subspace is not None:
         if args.dw is not None or args.dref is not None:
             raise InputError("give --subspace or an input direction (--dw, --dref), not both")
         cases = subspace_cases(grasp, args.subspace)
     elif args.dw is not None or args.dref is not None:
-        dw = np.zeros(nw) if args.dw is None else np.asarray(args.dw)
-        dsr = np.zeros(ns) if args.dref is None else np.asarray(args.dref)
-        for name, vec, n in (("--dw", dw, nw), (f"--dref (d{ref})", dsr, ns)):
-            if vec.size != n:
-                raise InputError(f"{name} has {vec.size} entries; expected {n}")
-        cases = [("input", dw, dsr)]
+        cases = input_cases(grasp, dw=args.dw, dref=args.dref, names=("--dw", "--dref"))
     amplitudes = args.amplitudes if args.amplitudes is not None else DEFAULT_AMPLITUDES
     if args.mode == "springs":
         from .simulation import SpringReplay

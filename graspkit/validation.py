@@ -33,7 +33,7 @@ from .fgm import assemble_fgm
 from .grasp import Grasp
 
 __all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
-           "validated_variables"]
+           "validated_variables", "input_cases"]
 
 #: the variables every validation compares; an actuation chain adds its own outputs
 VARIABLES = ("fc", "u", "q", "tau")
@@ -140,6 +140,19 @@ def unit_cases(grasp: Grasp) -> list[tuple[str, np.ndarray, np.ndarray]]:
     out = [(f"d{ref}[{i}]", np.zeros(nw), np.eye(ns)[i]) for i in range(ns)]
     out += [(f"dw[{i}]", np.eye(nw)[i] * scales[i], np.zeros(ns)) for i in range(nw)]
     return out
+
+
+def input_cases(grasp: Grasp, *, dw=None, dref=None, names=("dw", "dref")) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The one case (label "input", dw, dref) of a given input direction; a missing part is
+    zero. ``names`` are what the two inputs are called in error messages."""
+    ref = grasp.model.actuation.reference
+    nw, ns = grasp.model.sizes["w"], grasp.model.sizes[ref]
+    dw = np.zeros(nw) if dw is None else np.asarray(dw, dtype=float).ravel()
+    dref = np.zeros(ns) if dref is None else np.asarray(dref, dtype=float).ravel()
+    for name, vec, n in ((names[0], dw, nw), (f"{names[1]} (d{ref})", dref, ns)):
+        if vec.size != n:
+            raise InputError(f"{name} has {vec.size} entries; expected {n}")
+    return [("input", dw, dref)]
 
 
 def subspace_cases(grasp: Grasp, name: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
