@@ -37,7 +37,7 @@ OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes", "R", "Kt", "Ke", "a
 SUFFIXES = (".npz", ".mat")
 _STIFFNESS = ("Kc", "Kq", "Ks", "Kt", "Ke")
 #: parameters an actuation chain cannot do without (the others have defaults)
-_REQUIRED_BY = {"Kq": "Kq", "Ks": "Ks", "R": "R", "Kt": "Kt"}
+_REQUIRED_BY = ("Kq", "Ks", "R", "Kt")
 #: file name -> graspkit name, per naming convention
 NAME_SETS = {
     "graspkit": {n: n for n in REQUIRED + OPTIONAL},

@@ -220,3 +220,9 @@ def test_inputs_are_checked_against_the_chain():
     assert canonical_form(fgm, inputs=("w", "tau")).inputs == ("w", "tau")
     with pytest.raises(InputError, match=r"valid choice for the actuation compliant_joints; expected one of \(w, q_r\)"):
         canonical_form(fgm, inputs=("w", "sigma_r"))
+
+
+def test_the_soft_synergy_pivots_are_eq_23s_diagonal():
+    from graspkit.gerome import DEFAULT_PIVOTS, pivot_preferences
+
+    assert pivot_preferences() == DEFAULT_PIVOTS
