@@ -11,7 +11,10 @@ and its basis spans a complement of that sum inside {Z = 0}.
 {Z = 0} is found by the RREF method of eqs. (24)-(26), applied recursively to one variable
 group at a time: with Gamma = [Gamma_a; Gamma_b], rref([Gamma_b^T | I]) = [[U_b; 0] | Pi_b]
 and Gamma Pi_b^T's last c_gamma - rank(Gamma_b) columns span the solutions with dphi_b = 0.
-The complement of the sum is read off the pivot columns of rref([sum bases | {Z=0} basis]).
+Each {Z = 0, n = 0} comes out of that recursion as {Z = 0}'s basis times known coefficients
+(the kept rows of Pi_b), so the sum and its complement inside {Z = 0} are found in those
+coefficients: by an SVD of the small coefficient matrix in floating point (stacking the bases
+themselves would compare the rounding of different RREFs), by exact RREF otherwise.
 
 In floating point the FGM is first equilibrated (power-of-two row and column scaling, which
 keeps every nullity pattern), its nullspace taken by SVD with rank tolerance
@@ -117,6 +120,20 @@ class _Float:
     def scale(B) -> float:
         return float(np.max(np.abs(B))) if B.size else 0.0
 
+    def complement(self, coefficients, k: int) -> np.ndarray:
+        """A basis (k, k - rank) of a complement of the span of the coefficient columns in R^k:
+        the sum of the {Z = 0, n = 0} inside {Z = 0}, decided by an SVD of the small, column-
+        normalized coefficient matrix (the stacked bases themselves carry the rounding of every
+        RREF before them)."""
+        C = np.hstack(coefficients) if coefficients else np.zeros((k, 0))
+        norms = np.linalg.norm(C, axis=0)
+        C = C[:, norms > 0] / norms[norms > 0]
+        if C.shape[1] == 0:
+            return np.eye(k)
+        U, s, _ = np.linalg.svd(C, full_matrices=True)
+        rank = int(np.sum(s > self.rtol * s[0]))
+        return U[:, rank:]
+
     eye = staticmethod(np.eye)
     hstack = staticmethod(lambda parts, n: np.hstack(parts) if parts else np.zeros((n, 0)))
     rows = staticmethod(lambda B, idx: B[idx, :])
@@ -152,6 +169,15 @@ class _Exact:
         import sympy
 
         return sympy.Matrix.hstack(*parts) if parts else sympy.zeros(n, 0)
+
+    def complement(self, coefficients, k: int):
+        """Unit vectors completing the span of the coefficient columns to R^k (exact RREF)."""
+        import sympy
+
+        m = sum(c.cols for c in coefficients)
+        stacked = sympy.Matrix.hstack(*coefficients, sympy.eye(k))
+        _, piv = rref_exact(stacked)
+        return sympy.eye(k).extract(list(range(k)), [p - m for p in piv if p >= m])
 
     rows = staticmethod(lambda B, idx: B.extract([int(i) for i in idx], list(range(B.cols))))
     cols = staticmethod(lambda B, idx: B.extract(list(range(B.rows)), [int(i) for i in idx]))
@@ -190,18 +216,18 @@ class SolutionSpace:
         return names
 
     def _restrict(self, B, group: Iterable[str]):
-        """RREF method (eqs. 24-26): the part of span(B) where the group's variables vanish."""
+        """RREF method (eqs. 24-26): the part of span(B) where the group's variables vanish.
+        Returns (its basis B C, the coefficients C in terms of B's columns)."""
         be = self._backend
         idx = self.layout.indices(group)
         k = be.ncols(B)
         if k == 0 or idx.size == 0:
-            return B
+            return B, be.eye(k)
         gb_t = be.rows(B, idx).T
         R, piv = be.rref(be.hstack([gb_t, be.eye(k)], k), ncols=idx.size, scale=be.scale(B))
         rho = len(piv)
-        E = R[:, idx.size :]
-        B1 = B @ E.T
-        return be.set_rows_zero(be.cols(B1, range(rho, k)), idx)
+        C = be.cols(R[:, idx.size :].T, range(rho, k))
+        return be.set_rows_zero(B @ C, idx), C
 
     def zero_space(self, zero: Iterable[str]):
         """Basis (in work coordinates) of {Z = 0}, one RREF per variable (recursive use); the
@@ -213,7 +239,7 @@ class SolutionSpace:
             done = done + (name,)
             if done not in cache:
                 cache[done] = self._restrict(B, (name,))
-            B = cache[done]
+            B = cache[done][0]
         return B
 
     def subspace(self, name: str, *, zero: Iterable[str] = (), nonzero: Iterable[str] = ()) -> Subspace:
@@ -224,12 +250,10 @@ class SolutionSpace:
         BZ = self.zero_space(zero)
         k = be.ncols(BZ)
         if nonzero and k:
-            sums = [self.zero_space(zero + (n,)) for n in nonzero]  # {Z = 0, n = 0}, shared with other tasks
-            m = sum(be.ncols(s) for s in sums)
-            stacked = be.hstack([*sums, BZ], self.layout.total)
-            _, piv = be.rref(stacked, scale=be.scale(stacked))
-            keep = [p - m for p in piv if p >= m]
-            complement = be.cols(BZ, keep)
+            for n in nonzero:  # {Z = 0, n = 0}, shared with other tasks
+                self.zero_space(zero + (n,))
+            coefficients = [self._cache[zero + (n,)][1] for n in nonzero]  # in terms of BZ's columns
+            complement = BZ @ be.complement(coefficients, k)
         else:
             complement = BZ
         basis = self._present(be.to_float(complement) * self._scale[:, None], nonzero)
@@ -243,12 +267,17 @@ class SolutionSpace:
             return V
         idx = self.layout.indices(lead) if lead else np.arange(self.layout.total)
         block = V[idx].T
-        tol = 1e-12 * max(float(np.max(np.abs(block))), 1e-300)
+        # pivots at rounding-noise level would scale a vector by ~1e12: they are not pivots
+        tol = PRESENT_RTOL * max(float(np.max(np.abs(block))), 1e-300)
         R, piv = rref(np.hstack([block, np.eye(d)]), tol=tol, ncols=idx.size)
-        out = V @ R[:, idx.size :].T
-        out[np.abs(out) < 1e-13 * max(float(np.max(np.abs(out))), 1e-300)] = 0.0
+        out = V @ R[:, idx.size :].T  # the same span: R's right part is invertible
+        scale = np.max(np.abs(out), axis=0, keepdims=True)  # each vector against its own size
+        out[np.abs(out) < 1e-13 * np.maximum(scale, 1e-300)] = 0.0
         return out
 
+
+#: relative pivot tolerance of the presentation RREF (Subspace basis normalization)
+PRESENT_RTOL = 1e-9
 
 #: the canonical form gives the nullspace when cond(Phi_d*) is below this
 CANONICAL_MAX_CONDITION = 1e8

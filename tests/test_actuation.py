@@ -6,7 +6,7 @@ the named errors for invalid chains."""
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from randomhands import CHAINS, random_chain_model
 
@@ -152,6 +152,7 @@ def test_gerome_b_equals_lu_for_every_chain_and_input_choice(parts, params, by_u
 
 @SETTINGS
 @given(chains, hands)
+@example(("compliant_joints",), dict(seed=1813739446, spatial=False, fingers=2, joints=4, synergies=1))
 def test_decomposition_identities_for_every_chain(parts, params):
     model = random_chain_model(parts=parts, **params)
     fgm, cf = solvable(model)

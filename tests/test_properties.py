@@ -7,7 +7,7 @@ graspkit's RREF method: dim{Z=0} is the nullity of [Phi*; E_Z] (E_Z selects Z's 
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from graspkit import TASKS, SingularFGMError, assemble_fgm, canonical_form, decompose, gerome_b
@@ -86,6 +86,11 @@ def test_solution_space_identities(params):
 
 @SETTINGS
 @given(hands, st.booleans())
+# found by CI: a presentation RREF that took rounding noise for pivots (SVD nullspace), and a
+# complement decided on stacked bases instead of their coefficients (canonical nullspace)
+@example(dict(seed=104025, spatial=False, fingers=3, joints=3, synergies=None), False)
+@example(dict(seed=1, spatial=False, fingers=3, joints=3, synergies=None), False)
+@example(dict(seed=3154809568, spatial=False, fingers=2, joints=4, synergies=None), True)
 def test_rref_subspaces_match_svd(params, from_canonical):
     _, fgm, cf = build(params)
     dec = decompose(fgm, canonical=cf if from_canonical else None)
