@@ -12,13 +12,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .canonical import CanonicalForm, canonical_form, check_inputs
-from .decomposition import Decomposition, decompose
+from .algebra.canonical import CanonicalForm, canonical_form, check_inputs
+from .algebra.decomposition import Decomposition, decompose
+from .algebra.fgm import FGM, assemble_fgm
+from .algebra.gerome import gerome_b
+from .algebra.linalg import DEFAULT_RTOL
 from .errors import InputError
-from .fgm import FGM, assemble_fgm
-from .gerome import gerome_b
-from .linalg import DEFAULT_RTOL
-from .model import GraspModel
+from .model.grasp_model import GraspModel
 
 __all__ = ["Analysis", "analyze", "METHODS"]
 

@@ -43,8 +43,8 @@ def read_configs(path: str | Path) -> np.ndarray:
 
 
 def _init(spec_path: str) -> None:
-    from .scene import compile_mjcf
-    from .spec import load_spec
+    from .scene.scene import compile_mjcf
+    from .scene.spec import load_spec
 
     spec = load_spec(spec_path)
     _STATE["spec"], _STATE["model"] = spec, compile_mjcf(spec.mjcf)
@@ -52,7 +52,7 @@ def _init(spec_path: str) -> None:
 
 def _one(args: tuple[int, np.ndarray]) -> dict:
     from .analysis import analyze
-    from .grasp import load_grasp
+    from .scene.grasp import load_grasp
 
     index, qpos = args
     out: dict = {"index": index, "error": ""}

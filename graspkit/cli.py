@@ -12,8 +12,8 @@
     graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
     graspkit symbolic [--latex] [--json] [--inputs w,sigma_r] [--actuation part,part,..]
 
-FILE is a grasp spec (``.toml``, see :mod:`graspkit.spec`) or a matrix file (``.npz`` or
-``.mat``, see :mod:`graspkit.matrixfile`).
+FILE is a grasp spec (``.toml``, see :mod:`graspkit.scene.spec`) or a matrix file (``.npz`` or
+``.mat``, see :mod:`graspkit.io.matrixfile`).
 """
 
 from __future__ import annotations
@@ -26,11 +26,11 @@ import sys
 from collections.abc import Sequence
 
 from . import __version__
+from .algebra.linalg import DEFAULT_RTOL
 from .errors import GraspkitError, InputError
-from .linalg import DEFAULT_RTOL
 
 VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "--dsigma", "--dref", "--amplitudes")
-#: the second inputs of the actuation chains (graspkit.actuation), as analyze options
+#: the second inputs of the actuation chains (graspkit.model.actuation), as analyze options
 ACTUATION_INPUTS = ("dsigma_r", "deta", "dq_r", "dtau", "dsigma")
 
 
@@ -56,7 +56,7 @@ def _parser() -> argparse.ArgumentParser:
         help="FGM, canonical form and solution-space decomposition of a grasp",
         description="Analyze a grasp given as a spec (.toml beside an MJCF scene) or as a matrix file "
         "(.npz or .mat holding G, J, S, Kc, Kq, Ks and optionally Qj, Uj, Ug, Sigma; or another actuation "
-        "chain's matrices, see graspkit.matrixfile).",
+        "chain's matrices, see graspkit.io.matrixfile).",
     )
     a.add_argument("file", metavar="FILE", help="grasp spec (.toml) or matrix file (.npz, .mat)")
     a.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
@@ -174,14 +174,14 @@ def cmd_analyze(args) -> int:
     values = {k: getattr(args, k) for k in ("dw", "du", *ACTUATION_INPUTS) if getattr(args, k) is not None}
     options = dict(rtol=args.rtol, exact=args.exact, method=args.method, source=args.file)
     if args.file.lower().endswith(".toml"):
-        from .grasp import load_grasp
+        from .scene.grasp import load_grasp
 
         grasp = load_grasp(args.file, progress=_progress)
         given = values or dict(grasp.spec.inputs.values)
         inputs = grasp.inputs
         result = analyze(grasp.model, inputs=inputs, values=given, extra=grasp.extra(matrices=args.matrices), **options)
     else:
-        from .matrixfile import load_matrix_file
+        from .io.matrixfile import load_matrix_file
 
         if args.matrices:
             raise InputError("--matrices is for specs (.toml); a matrix file already holds the matrices")
@@ -193,8 +193,8 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_extract(args) -> int:
-    from .grasp import load_grasp
-    from .matrixfile import save_matrix_file
+    from .io.matrixfile import save_matrix_file
+    from .scene.grasp import load_grasp
 
     _refuse_existing(args.output, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
@@ -204,8 +204,8 @@ def cmd_extract(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .grasp import load_grasp
-    from .validation import DEFAULT_AMPLITUDES, input_cases, subspace_cases, validate
+    from .scene.grasp import load_grasp
+    from .sim.validation import DEFAULT_AMPLITUDES, input_cases, subspace_cases, validate
 
     _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
@@ -218,17 +218,17 @@ def cmd_validate(args) -> int:
         cases = input_cases(grasp, dw=args.dw, dref=args.dref, names=("--dw", "--dref"))
     amplitudes = args.amplitudes if args.amplitudes is not None else DEFAULT_AMPLITUDES
     if args.mode == "springs":
-        from .simulation import SpringReplay
+        from .sim.springs import SpringReplay
 
         replay = SpringReplay(grasp)
     else:
-        from .contactsim import ContactReplay
+        from .sim.contacts import ContactReplay
 
         replay = ContactReplay(grasp)
     hooks = {}
     recorder = None
     if args.rrd:
-        from .recording import Recorder, ValidationRecording
+        from .io.recording import Recorder, ValidationRecording
 
         recorder = Recorder(args.rrd, force=args.force)
         logging = ValidationRecording(recorder, replay)
@@ -247,8 +247,8 @@ def cmd_validate(args) -> int:
 
 def cmd_animate(args) -> int:
     from .analysis import analyze
-    from .grasp import load_grasp
-    from .recording import Recorder, record_subspace
+    from .io.recording import Recorder, record_subspace
+    from .scene.grasp import load_grasp
 
     _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
@@ -285,8 +285,8 @@ def cmd_view(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .grasp import load_grasp
-    from .render import render_grasp
+    from .io.render import render_grasp
+    from .scene.grasp import load_grasp
 
     _refuse_existing(args.output, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
@@ -308,7 +308,7 @@ def cmd_batch(args) -> int:
 
 
 def cmd_symbolic(args) -> int:
-    from .symbolic import symbolic_gerome_b
+    from .algebra.symbolic import symbolic_gerome_b
 
     inputs = None if args.inputs is None else tuple(x.strip() for x in args.inputs.split(","))
     parts = None if args.actuation is None else [x.strip() for x in args.actuation.split(",") if x.strip()]

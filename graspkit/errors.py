@@ -16,6 +16,7 @@ __all__ = [
     "NoPivotError",
     "SpecError",
     "SceneError",
+    "SimulationError",
 ]
 
 
@@ -61,3 +62,7 @@ class SpecError(InputError):
 
 class SceneError(GraspkitError):
     """The MJCF scene does not fit the spec (does not compile, unknown body, no contact...)."""
+
+
+class SimulationError(GraspkitError):
+    """A replay diverged, or cannot be set up for this grasp."""

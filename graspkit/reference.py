@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import analyze
-from .grasp import load_grasp
+from .scene.grasp import load_grasp
 
 __all__ = ["Check", "compare_seed"]
 

@@ -32,10 +32,10 @@ import scipy.linalg
 
 from graspkit import assemble_fgm, canonical_form, decompose
 from graspkit.batch import run_batch
-from graspkit.canonical import split_columns
-from graspkit.extraction import Kinematics, extract
-from graspkit.grasp import load_grasp
-from graspkit.model import GraspModel
+from graspkit.algebra.canonical import split_columns
+from graspkit.scene.extraction import Kinematics, extract
+from graspkit.scene.grasp import load_grasp
+from graspkit.model.grasp_model import GraspModel
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {

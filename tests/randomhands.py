@@ -30,7 +30,7 @@ def random_model(seed: int, *, spatial: bool, fingers: int, joints: int, synergi
     return GraspModel(**terms, Kc=Kc, Kq=rng.uniform(1, 20, size=nq), Ks=spd(rng, ns), S=S, Sigma=Sigma)
 
 
-#: every valid actuation chain (graspkit.actuation)
+#: every valid actuation chain (graspkit.model.actuation)
 CHAINS = (
     ("compliant_joints",),
     ("hard_synergy",),

@@ -1,4 +1,4 @@
-"""Actuation chains (graspkit.actuation): every chain's FGM against one written out here from
+"""Actuation chains (graspkit.model.actuation): every chain's FGM against one written out here from
 its equations, grasp compliance against the classical series-spring formula, GEROME-B, the
 symbolic form and the decomposition on random hands, the generalized Sec. 6 definition, and
 the named errors for invalid chains."""
@@ -18,8 +18,8 @@ from graspkit import (
     decompose,
     gerome_b,
 )
-from graspkit.actuation import actuation
-from graspkit.decomposition import TASKS
+from graspkit.model.actuation import actuation
+from graspkit.algebra.decomposition import TASKS
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 chains = st.sampled_from(CHAINS)
@@ -28,7 +28,7 @@ hands = st.builds(dict, seed=st.integers(0, 2**32 - 1), spatial=st.booleans(), f
 
 
 def written_out(m):
-    """The FGM of ``m``'s chain, row block by row block, as the module doc of graspkit.actuation
+    """The FGM of ``m``'s chain, row block by row block, as the module doc of graspkit.model.actuation
     states the equations: {equation: {variable: block}}."""
     nq, nw, c = m.J.shape[1], m.G.shape[0], m.G.shape[1]
     I = np.eye  # noqa: E741
@@ -224,6 +224,6 @@ def test_inputs_are_checked_against_the_chain():
 
 
 def test_the_soft_synergy_pivots_are_eq_23s_diagonal():
-    from graspkit.gerome import DEFAULT_PIVOTS, pivot_preferences
+    from graspkit.algebra.gerome import DEFAULT_PIVOTS, pivot_preferences
 
     assert pivot_preferences() == DEFAULT_PIVOTS

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from graspkit.cli import main
-from graspkit.scene import compile_mjcf
-from graspkit.spec import load_spec
+from graspkit.scene.scene import compile_mjcf
+from graspkit.scene.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "models" / "seed_power_grasp.toml"

@@ -9,7 +9,7 @@ import pytest
 import scipy.io
 
 from graspkit.cli import main
-from graspkit.matrixfile import load_matrix_file, save_matrix_file
+from graspkit.io.matrixfile import load_matrix_file, save_matrix_file
 from graspkit import GraspModel
 from planar import load_reference, seed_power_grasp_terms
 

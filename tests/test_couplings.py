@@ -1,5 +1,5 @@
-"""Couplings read from the MJCF (graspkit.couplings) and configuration-dependent synergies
-(graspkit.synergy): the matrices against the numbers written in the bundled MJCF files,
+"""Couplings read from the MJCF (graspkit.scene.couplings) and configuration-dependent synergies
+(graspkit.model.synergy): the matrices against the numbers written in the bundled MJCF files,
 Sigma against its closed form, the spec overrides and errors, and a simulation that catches a
 missing Sigma."""
 
@@ -13,9 +13,9 @@ import pytest
 from graspkit import GraspModel
 from graspkit.cli import main
 from graspkit.errors import SceneError, SpecError
-from graspkit.grasp import load_grasp
-from graspkit.synergy import SynergyMap
-from graspkit.validation import validate
+from graspkit.scene.grasp import load_grasp
+from graspkit.model.synergy import SynergyMap
+from graspkit.sim.validation import validate
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 QUIET = dict(progress=lambda s: None)
@@ -152,7 +152,7 @@ def test_a_chain_round_trips_through_a_matrix_file(tmp_path, capsys):
     assert main(["analyze", str(out), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["actuation"] == ["adaptive_synergy"] and doc["sizes"]["sigma_r"] == 1
-    from graspkit.matrixfile import load_matrix_file
+    from graspkit.io.matrixfile import load_matrix_file
 
     back = load_matrix_file(out)
     np.testing.assert_array_equal(back.R, [[-0.65, 0, -0.32, -0.40, 0.65, 0, 0.32, 0.40]])
@@ -160,8 +160,8 @@ def test_a_chain_round_trips_through_a_matrix_file(tmp_path, capsys):
 
 
 def test_contacts_mode_refuses_rigid_joints():
-    from graspkit.contactsim import ContactReplay
-    from graspkit.simulation import SimulationError
+    from graspkit.sim.contacts import ContactReplay
+    from graspkit.sim.springs import SimulationError
 
     grasp = load_grasp(MODELS / "seed_coupled_joints.toml", **QUIET)
     with pytest.raises(SimulationError, match="ties the joints to the synergy .use spring mode."):

@@ -15,7 +15,7 @@ from graspkit import (
     decompose,
     gerome_b,
 )
-from graspkit.layout import BlockLayout
+from graspkit.model.layout import BlockLayout
 from planar import PlanarContact, planar_terms, seed_power_grasp_terms
 
 T = seed_power_grasp_terms()

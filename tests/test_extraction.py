@@ -13,9 +13,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from graspkit.contacts import selection
-from graspkit.extraction import Kinematics, MaterialContact, extract
-from graspkit.grasp import load_grasp
+from graspkit.scene.contact_models import selection
+from graspkit.scene.extraction import Kinematics, MaterialContact, extract
+from graspkit.scene.grasp import load_grasp
 from planar import load_reference, seed_power_grasp_terms
 from spatial import hand_mjcf, random_spatial_hand
 

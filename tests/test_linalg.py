@@ -5,7 +5,7 @@ import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from graspkit.linalg import rref, rref_exact
+from graspkit.algebra.linalg import rref, rref_exact
 
 
 @settings(max_examples=60, deadline=None)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from graspkit import analysis
-from graspkit.grasp import load_grasp
-from graspkit.validation import validate
+from graspkit.scene.grasp import load_grasp
+from graspkit.sim.validation import validate
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 SCENES = sorted(MODELS.glob("*.xml"))
@@ -34,7 +34,7 @@ def test_there_are_models():
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.name for p in SCENES])
 def test_scene_compiles_and_steps_without_warnings(path):
-    from graspkit.scene import compile_mjcf
+    from graspkit.scene.scene import compile_mjcf
 
     needs(path)
     m = compile_mjcf(path)

@@ -141,7 +141,7 @@ def test_mesh_geoms_become_meshes(tmp_path):
     import rerun.chunk
     import trimesh
 
-    from graspkit.recording import Recorder, geom_mesh
+    from graspkit.io.recording import Recorder, geom_mesh
 
     trimesh.creation.icosahedron().apply_scale(0.05).export(tmp_path / "gem.stl")
     xml = f"""<mujoco><asset><mesh name="gem" file="{tmp_path / 'gem.stl'}"/></asset><worldbody>

@@ -6,7 +6,7 @@ import pytest
 
 from graspkit.cli import main
 from graspkit.errors import SceneError, SpecError
-from graspkit.grasp import load_grasp
+from graspkit.scene.grasp import load_grasp
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_XML = (ROOT / "models" / "seed_power_grasp.xml").read_text()

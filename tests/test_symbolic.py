@@ -1,7 +1,7 @@
 """Symbolic GEROME-B: every W and R block, evaluated for random hands' matrices, equals the
 numeric canonical form; the pivots follow Definition 1; the CLI prints text, LaTeX and JSON.
 The evaluation of the expressions is written here (a small recursive interpreter of sympy's
-matrix expressions), independent of graspkit.symbolic.evaluate."""
+matrix expressions), independent of graspkit.algebra.symbolic.evaluate."""
 
 import json
 
@@ -11,8 +11,8 @@ import sympy as sp
 
 from graspkit import NoPivotError, assemble_fgm, canonical_form
 from graspkit.cli import main
-from graspkit.symbolic import evaluate, symbolic_gerome_b
-from graspkit.actuation import PARAMETERS
+from graspkit.algebra.symbolic import evaluate, symbolic_gerome_b
+from graspkit.model.actuation import PARAMETERS
 from randomhands import CHAINS, random_chain_model, random_model
 
 
@@ -68,8 +68,8 @@ def test_pivots_follow_definition_1(symbolic):
         ("contact_law", "fc"), ("hand_equilibrium", "tau"), ("synergy_equilibrium", "eta"),
         ("object_equilibrium", "u"), ("joint_elasticity", "q"), ("synergy_elasticity", "sigma"))
     # a block row whose only block is not square has no pivot: a named error
-    from graspkit.gerome import eliminate
-    from graspkit.symbolic import SymbolicBlocks
+    from graspkit.algebra.gerome import eliminate
+    from graspkit.algebra.symbolic import SymbolicBlocks
 
     n = sp.Symbol("n", integer=True, positive=True)
     table = {("rod", "x"): sp.MatrixSymbol("A", n, n + 1), ("rod", "input"): sp.MatrixSymbol("B", n, 1)}

@@ -15,9 +15,9 @@ import pytest
 
 from graspkit import GraspModel
 from graspkit.cli import main
-from graspkit.grasp import load_grasp
-from graspkit.simulation import SimulationError, SpringReplay
-from graspkit.validation import subspace_cases, validate
+from graspkit.scene.grasp import load_grasp
+from graspkit.sim.springs import SimulationError, SpringReplay
+from graspkit.sim.validation import subspace_cases, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = Path(__file__).parent / "scenes"
@@ -131,7 +131,7 @@ def test_validate_cli_errors(capsys):
 
 
 def test_contacts_mode_calibrates_normal_stiffness_and_says_what_it_cannot_represent():
-    from graspkit.contactsim import ContactReplay
+    from graspkit.sim.contacts import ContactReplay
 
     grasp = load_grasp(SCENES / "pinch.toml", progress=lambda s: None)
     replay = ContactReplay(grasp)

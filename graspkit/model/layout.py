@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError, ShapeError
+from ..errors import InputError, ShapeError
 
 __all__ = ["BlockLayout"]
 

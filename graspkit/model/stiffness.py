@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.linalg
 
-from .errors import StiffnessError
+from ..errors import StiffnessError
 
 __all__ = ["as_stiffness"]
 

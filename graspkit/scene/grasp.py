@@ -1,13 +1,13 @@
 """From a grasp spec to a grasp model: the MuJoCo pipeline in one call.
 
-:func:`load_grasp` reads the spec, builds the :class:`~graspkit.scene.Scene`, turns the
+:func:`load_grasp` reads the spec, builds the :class:`~graspkit.scene.scene.Scene`, turns the
 detected contacts into material points with frames and contact models, sets the preload
 (given, zero, or measured with ``mj_contactForce`` and rotated into graspkit's frames), extracts
-G, J, Q_j, U_j, U_g, and assembles a :class:`~graspkit.model.GraspModel` whose stiffnesses
+G, J, Q_j, U_j, U_g, and assembles a :class:`~graspkit.model.grasp_model.GraspModel` whose stiffnesses
 come from the spec or, where it is silent, from the MJCF (each source reported).
 
 The actuation chain is the spec's ``[actuation] parts``, else the coupling the MJCF defines
-(:mod:`graspkit.couplings`), else the paper's soft synergy; each part's matrices come from the
+(:mod:`graspkit.scene.couplings`), else the paper's soft synergy; each part's matrices come from the
 spec where it gives them, else from the MJCF. A configuration-dependent synergy (a spec's
 ``synergy.function``, or non-linear MJCF joint couplings) gives Sigma = d(S^T tau)/dsigma at
 the reference torque tau0 = J^T fc.
@@ -23,10 +23,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .actuation import SOFT_SYNERGY, actuation
-from .contacts import ContactInfo, contact_frame
+from ..errors import InputError, SceneError, SpecError
+from ..model.actuation import SOFT_SYNERGY, actuation
+from ..model.grasp_model import GraspModel
+from ..model.synergy import SynergyMap
+from .contact_models import ContactInfo, contact_frame
 from .couplings import Coupling, mjcf_coupling, position_kp
-from .errors import InputError, SceneError, SpecError
 from .extraction import (
     Extraction,
     Kinematics,
@@ -34,10 +36,8 @@ from .extraction import (
     extract,
     material_contacts,
 )
-from .model import GraspModel
 from .scene import Scene, load_scene, normal_stiffness, pair_wrench
 from .spec import GraspSpec, load_spec
-from .synergy import SynergyMap
 
 __all__ = ["Grasp", "load_grasp"]
 
@@ -114,7 +114,7 @@ def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] 
                model=None) -> Grasp:
     """Extract the grasp model that ``spec`` (a :class:`GraspSpec` or a TOML path) describes.
 
-    ``qpos`` replaces the spec's reference configuration (see :func:`graspkit.scene.load_scene`)."""
+    ``qpos`` replaces the spec's reference configuration (see :func:`graspkit.scene.scene.load_scene`)."""
     spec = spec if isinstance(spec, GraspSpec) else load_spec(spec)
     scene = load_scene(spec, progress=progress, qpos=qpos, model=model)
     m, d = scene.model, scene.data

@@ -36,8 +36,8 @@ alternative) is the actuation level's force: deta, or dtau for compliant joints 
 
 The valid chains are ``[compliant_joints] [hard_synergy [compliant_synergy] |
 adaptive_synergy]`` (at least one part); :func:`actuation` names what is wrong with any other.
-Everything here is structure: the FGM (numeric, :mod:`graspkit.fgm`, and symbolic,
-:mod:`graspkit.symbolic`) is assembled from the same equations.
+Everything here is structure: the FGM (numeric, :mod:`graspkit.algebra.fgm`, and symbolic,
+:mod:`graspkit.algebra.symbolic`) is assembled from the same equations.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = [
     "PARTS",

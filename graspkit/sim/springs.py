@@ -8,13 +8,13 @@ with every force of the paper's model applied by graspkit at each step and nothi
   to the object's, in the object-attached contact frame (translation R_c^T (p_h - p_o), rotation
   vector of the relative rotation); fc acts on the object at p_o and -fc on the hand link at
   p_h (at p_o for ``conventions.jacobian = "coincident"``);
-- the actuation chain (:mod:`graspkit.actuation`), massless: on free joints (a chain starting
+- the actuation chain (:mod:`graspkit.model.actuation`), massless: on free joints (a chain starting
   with compliant joints or an adaptive synergy) its equations, below the hand's in the FGM, are
   solved at every step for the joint torque and the actuation variables given q and the
   reference input (for the soft synergy: joint springs ``tau = K_q (q_r - q)``, ``q_r = S
   sigma``, the synergy in equilibrium between ``eta = K_sigma (sigma_r - sigma)`` and ``eta =
   S^T tau``). These equations are exact for constant S, R and stiffnesses; a configuration-
-  dependent synergy enters through its map psi(sigma) and S(sigma) (:mod:`graspkit.synergy`),
+  dependent synergy enters through its map psi(sigma) and S(sigma) (:mod:`graspkit.model.synergy`),
   solved by Newton iterations. On rigid joints (a chain starting with a hard synergy) the hand
   moves in the synergy's coordinates, q = q_ref + psi(dsigma): graspkit integrates the reduced
   coordinates (dsigma and the object chain; only the chain when dsigma is the input) with
@@ -47,14 +47,10 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from .errors import GraspkitError
-from .grasp import Grasp
+from ..errors import SimulationError
+from ..scene.grasp import Grasp
 
 __all__ = ["SimulationError", "Settle", "Replay", "SpringReplay"]
-
-
-class SimulationError(GraspkitError):
-    """A replay diverged, or cannot be set up for this grasp."""
 
 
 @dataclass(frozen=True)
@@ -112,7 +108,7 @@ class ActuationNetwork:
         r = fgm.rows.indices(rows)
         M = fgm.matrix
         A = M[np.ix_(r, fgm.cols.indices(unknown))]
-        if A.shape[0] != A.shape[1]:  # pragma: no cover - the chains of graspkit.actuation are square
+        if A.shape[0] != A.shape[1]:  # pragma: no cover - the chains of graspkit.model.actuation are square
             raise SimulationError(f"the actuation {act.describe()} is not determined by q and its reference")
         self._lu = scipy.linalg.lu_factor(A)
         self._Aq = M[np.ix_(r, fgm.cols.indices(["q"]))]
@@ -157,7 +153,7 @@ class ActuationNetwork:
 
 
 class SpringReplay:
-    """Spring-mode replay of a :class:`~graspkit.grasp.Grasp` (see the module doc).
+    """Spring-mode replay of a :class:`~graspkit.scene.grasp.Grasp` (see the module doc).
 
     ``tolerance`` is relative to the displacement scale of the input; ``max_time`` [s] of
     simulated time bounds a run (default: 60 periods of the slowest mode). ``reference`` names
@@ -167,8 +163,8 @@ class SpringReplay:
 
     def __init__(self, grasp: Grasp, *, tolerance: float = 1e-9, max_time: float | None = None):
         if grasp.scene is None or not grasp.material:
-            raise SimulationError("spring mode needs a grasp extracted from an MJCF spec (graspkit.grasp.load_grasp)")
-        from .fgm import assemble_fgm
+            raise SimulationError("spring mode needs a grasp extracted from an MJCF spec (graspkit.scene.grasp.load_grasp)")
+        from ..algebra.fgm import assemble_fgm
 
         self.grasp = grasp
         self.notes: list[str] = []
@@ -221,11 +217,11 @@ class SpringReplay:
         """Rigid joints: coordinates (dsigma when it is free, then the object chain)."""
         gm = self.grasp.model
         if self.synergy is None:
-            from .synergy import SynergyMap
+            from ..model.synergy import SynergyMap
 
             self.synergy = SynergyMap.constant(gm.S)
         bad = [j for j in self.grasp.scene.hand_joints if self.model.jnt_type[j] not in (2, 3)]
-        if bad:  # pragma: no cover - hand joints are hinges and slides (graspkit.scene)
+        if bad:  # pragma: no cover - hand joints are hinges and slides (graspkit.scene.scene)
             raise SimulationError("a rigid synergy replay needs hinge or slide hand joints")
         self.sigma_free = "Ks" in gm.actuation.parameters  # a compliant synergy: dsigma moves
         self.S0 = gm.S

@@ -26,7 +26,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .errors import SceneError
+from ..errors import SceneError
 from .spec import GraspSpec
 
 __all__ = ["DetectedContact", "Scene", "load_scene", "pair_wrench", "normal_stiffness", "CHAIN_AXES"]

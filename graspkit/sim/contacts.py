@@ -32,7 +32,7 @@ of the window, |v| / omega_min, is below ``settle_fraction`` of the input's disp
 the residual and velocity are reported either way.
 
 Joint and synergy springs and the external wrench are those of spring mode
-(:class:`graspkit.simulation.SpringReplay`).
+(:class:`graspkit.sim.springs.SpringReplay`).
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .grasp import Grasp
-from .scene import pair_wrench
-from .simulation import Replay, Settle, SimulationError, SpringReplay
+from ..scene.grasp import Grasp
+from ..scene.scene import pair_wrench
+from .springs import Replay, Settle, SimulationError, SpringReplay
 
 __all__ = ["ContactReplay", "LIMITATIONS"]
 
@@ -100,7 +100,7 @@ class ContactReplay(SpringReplay):
     def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
         scene = grasp.scene
         if scene.mjspec is None:
-            raise SimulationError("contacts mode needs the scene's MjSpec (load the grasp with graspkit.grasp.load_grasp)")
+            raise SimulationError("contacts mode needs the scene's MjSpec (load the grasp with graspkit.scene.grasp.load_grasp)")
         spec = scene.mjspec.copy()
         for geom in spec.geoms:
             geom.contype, geom.conaffinity = 0, 0

@@ -33,10 +33,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .actuation import Actuation
-from .errors import InputError
+from ..errors import InputError
+from ..model.actuation import Actuation
+from ..model.layout import BlockLayout
 from .fgm import FGM
-from .layout import BlockLayout
 from .linalg import DEFAULT_RTOL, equilibrate, nullspace, nullspace_exact, rationalize, rref, rref_exact
 
 __all__ = ["Task", "TASKS", "tasks_for", "Subspace", "SolutionSpace", "Decomposition", "solution_space", "decompose"]
@@ -382,7 +382,7 @@ def decompose(
     """Solution space of ``fgm`` and the subspaces of ``tasks`` (default: :func:`tasks_for`
     its actuation).
 
-    ``canonical`` (the FGM's :class:`~graspkit.canonical.CanonicalForm`) lets the nullspace be
+    ``canonical`` (the FGM's :class:`~graspkit.algebra.canonical.CanonicalForm`) lets the nullspace be
     read off it instead of an SVD, when Phi_d* is well conditioned."""
     space = solution_space(fgm, rtol=rtol, exact=exact, max_denominator=max_denominator, canonical=canonical)
     tasks = tasks_for(fgm.actuation) if tasks is None else tasks

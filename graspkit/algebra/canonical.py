@@ -7,7 +7,7 @@ output and input: ``W[x]`` is the block of output x for the first input (dw, or 
 for the second (dsigma_r, or deta), so that ``dx = -(W[x] d(first) + R[x] d(second))``.
 
 Footnote 5's other input choices are ``inputs=("u", "sigma_r")``, ``("w", "eta")`` and
-``("u", "eta")``. For another actuation chain (:mod:`graspkit.actuation`) the second input is
+``("u", "eta")``. For another actuation chain (:mod:`graspkit.model.actuation`) the second input is
 its reference (default) or its actuation force, e.g. ``("w", "q_r")`` or ``("w", "tau")`` for
 compliant joints alone. Phi_d* is factorized (LU), never inverted explicitly.
 """
@@ -22,10 +22,10 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from .actuation import Actuation, actuation
-from .errors import InputError, SingularFGMError
+from ..errors import InputError, SingularFGMError
+from ..model.actuation import Actuation, actuation
+from ..model.layout import BlockLayout
 from .fgm import FGM
-from .layout import BlockLayout
 
 __all__ = [
     "DEFAULT_INPUTS",

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .contacts import selection
+from .contact_models import selection
 
 __all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "jacobians", "extract"]
 

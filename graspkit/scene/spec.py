@@ -16,7 +16,7 @@ field is validated with a message that names it and its valid values. The format
     velocity_tolerance = 1e-4    # settle: at rest when max |qvel| is below this
 
     [contacts]
-    model = "hard_finger"        # default contact model (see graspkit.contacts)
+    model = "hard_finger"        # default contact model (see graspkit.scene.contact_models)
     models = { link = "soft_finger" }   # per hand body or hand geom
     frames = "contact"           # "contact" (normal into the object) | "world"
     margin = 1e-4                # detection margin [m]: touching geoms count
@@ -38,7 +38,7 @@ field is validated with a message that names it and its valid values. The format
 
     [actuation]
     parts = ["compliant_joints", "hard_synergy", "compliant_synergy"]
-                                 # the chain (graspkit.actuation); default: what the MJCF defines
+                                 # the chain (graspkit.model.actuation); default: what the MJCF defines
                                  # (position-actuated fixed tendons: adaptive_synergy; joint
                                  # equality couplings: hard_synergy -> compliant_synergy), else
                                  # the soft synergy
@@ -69,7 +69,7 @@ field is validated with a message that names it and its valid values. The format
                                  # (default 1e-3 with error_estimate, 1e-5 without)
     error_estimate = true        # repeat at step/2: Richardson-extrapolate, report the error
 
-Stiffness values take every form :func:`graspkit.stiffness.as_stiffness` accepts.
+Stiffness values take every form :func:`graspkit.model.stiffness.as_stiffness` accepts.
 """
 
 from __future__ import annotations
@@ -80,9 +80,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .actuation import actuation
-from .contacts import CONTACT_MODELS, FRAMES, PLANAR_MODELS
-from .errors import InputError, SpecError
+from ..errors import InputError, SpecError
+from ..model.actuation import actuation
+from .contact_models import CONTACT_MODELS, FRAMES, PLANAR_MODELS
 
 __all__ = [
     "GraspSpec",
@@ -157,7 +157,7 @@ class InputSpec:
     values: dict = field(default_factory=dict)
 
     def resolve(self, act) -> tuple[str, str]:
-        """The input pair for the actuation chain ``act`` (a :class:`graspkit.actuation.Actuation`)."""
+        """The input pair for the actuation chain ``act`` (a :class:`graspkit.model.actuation.Actuation`)."""
         second = {"reference": act.reference, "force": act.force}.get(self.actuation, self.actuation)
         return self.wrench, second
 

@@ -15,7 +15,7 @@ and the equations (row blocks), in the order of eq. (14)::
     synergy_elasticity   (13)       deta + K_sigma dsigma - K_sigma dsigma_r  = 0
 
 r_Phi = #fc + 2#q + 2#sigma + #w rows, c_Phi = #fc + 2#q + 3#sigma + 2#w columns (eq. 15).
-Other actuation chains (:mod:`graspkit.actuation`) keep the first three row blocks and bring
+Other actuation chains (:mod:`graspkit.model.actuation`) keep the first three row blocks and bring
 their own; the columns are the forces, the displacements, then the inputs (dw and the
 actuation's reference), always with one name per block.
 """
@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .actuation import Actuation, actuation
-from .layout import BlockLayout
-from .model import GraspModel
+from ..model.actuation import Actuation, actuation
+from ..model.grasp_model import GraspModel
+from ..model.layout import BlockLayout
 
 __all__ = ["VARIABLES", "EQUATIONS", "EQUATION_NUMBERS", "FGM", "assemble_fgm"]
 

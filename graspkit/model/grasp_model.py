@@ -20,7 +20,7 @@ Kt        (#sigma, #sigma)   tendon series stiffness of an adaptive synergy
 Ke        (#q, #q)           return springs of an adaptive synergy's joints (default zero)
 ========  =================  ===============================================================
 
-``actuation`` names the chain of actuation parts (:mod:`graspkit.actuation`; default the
+``actuation`` names the chain of actuation parts (:mod:`graspkit.model.actuation`; default the
 paper's soft synergy). Each part needs its parameters and no others: compliant joints K_q, a
 hard synergy S (default identity) and Sigma (default zero), a compliant synergy K_sigma, an
 adaptive synergy R, K_t and K_e.
@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError, ShapeError
 from .actuation import PART_PARAMETERS, Actuation, actuation
-from .errors import InputError, ShapeError
 from .stiffness import as_stiffness
 
 __all__ = ["GraspModel"]
@@ -66,7 +66,7 @@ class GraspModel:
     """A validated quasi-static grasp model (the inputs of eq. 14).
 
     Construct with keyword arguments; stiffnesses may be scalars, diagonals, per-contact
-    blocks or full matrices (see :func:`graspkit.stiffness.as_stiffness`). ``S`` defaults to
+    blocks or full matrices (see :func:`graspkit.model.stiffness.as_stiffness`). ``S`` defaults to
     the identity (fully actuated hand), the preload terms ``Qj, Uj, Ug, Sigma`` to zero.
     ``contact_sizes`` gives c_i per contact (default: one block of size c).
     """
@@ -87,7 +87,7 @@ class GraspModel:
     Ke: object = None
     actuation: Actuation | Sequence[str] | str = "soft_synergy"
     sizes: dict = field(init=False, repr=False, compare=False)
-    #: the numbers behind the size keys of :data:`graspkit.actuation.PARAMETERS`
+    #: the numbers behind the size keys of :data:`graspkit.model.actuation.PARAMETERS`
     size_of: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

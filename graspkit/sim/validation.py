@@ -27,10 +27,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .canonical import canonical_form
-from .errors import InputError
-from .fgm import assemble_fgm
-from .grasp import Grasp
+from ..algebra.canonical import canonical_form
+from ..algebra.decomposition import decompose
+from ..algebra.fgm import assemble_fgm
+from ..errors import InputError
+from ..scene.grasp import Grasp
 
 __all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
            "validated_variables", "input_cases"]
@@ -158,9 +159,8 @@ def input_cases(grasp: Grasp, *, dw=None, dref=None, names=("dw", "dref")) -> li
 def subspace_cases(grasp: Grasp, name: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """(label, dw, dref) of every basis vector of a subspace (e.g. ``kinematic_grasp``): a
     solution of eq. (14) is fixed by its inputs, so replaying them replays the basis vector."""
-    from .analysis import analyze
-
-    sub = analyze(grasp.model).decomposition[name]
+    fgm = assemble_fgm(grasp.model)
+    sub = decompose(fgm, canonical=canonical_form(fgm))[name]
     if sub.dim == 0:
         raise InputError(f"subspace {name!r} is empty (dim 0) for this grasp: nothing to replay")
     ref = grasp.model.actuation.reference
@@ -198,11 +198,11 @@ def validate(
     variables = validated_variables(cf)
     if replay is None:
         if mode == "springs":
-            from .simulation import SpringReplay
+            from .springs import SpringReplay
 
             replay = SpringReplay(grasp)
         else:
-            from .contactsim import ContactReplay
+            from .contacts import ContactReplay
 
             replay = ContactReplay(grasp)
     cases = list(unit_cases(grasp) if cases is None else cases)

@@ -6,7 +6,7 @@ per-contact stiffness blocks; default one block). Another actuation chain is nam
 array ``actuation`` (e.g. ``"compliant_joints,adaptive_synergy"``; default the soft synergy)
 and brings its own parameters instead of ``Kq, Ks, S, Sigma``: ``R, Kt`` (required) and ``Ke``
 for an adaptive synergy, ``Kq`` for compliant joints, ``Ks`` for a compliant synergy, ``S``
-and ``Sigma`` for a hard synergy (see :mod:`graspkit.actuation`). Stiffnesses may be stored as a scalar, a
+and ``Sigma`` for a hard synergy (see :mod:`graspkit.model.actuation`). Stiffnesses may be stored as a scalar, a
 vector (diagonal, or one value per contact), a (ncontacts, c_i, c_i) stack or a full matrix.
 ``.npz`` files are read with ``allow_pickle=False``: an array of Python objects is refused,
 never unpickled.
@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .actuation import actuation
-from .errors import InputError, MatrixFileError
-from .model import GraspModel
+from ..errors import InputError, MatrixFileError
+from ..model.actuation import actuation
+from ..model.grasp_model import GraspModel
 
 __all__ = ["REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
 

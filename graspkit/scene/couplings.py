@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .errors import SceneError
-from .synergy import SynergyMap
+from ..errors import SceneError
+from ..model.synergy import SynergyMap
 
 __all__ = ["Coupling", "mjcf_coupling", "position_kp"]
 

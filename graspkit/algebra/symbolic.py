@@ -2,9 +2,9 @@
 
 Algorithm 1 runs on the FGM of eq. (14) with non-commuting block symbols (sympy matrix
 symbols of symbolic sizes c, #q, #sigma, #w): G, J, K_c, Q_j, U_j, U_g, K_q, S, Sigma and
-K_sigma; or on the FGM of another actuation chain (:mod:`graspkit.actuation`), whose
+K_sigma; or on the FGM of another actuation chain (:mod:`graspkit.model.actuation`), whose
 equations are the same recipes the numeric FGM is assembled from (an adaptive synergy brings
-R, K_t and K_e, with #sigma its tendons). It is the same elimination as the numeric GEROME-B (:func:`graspkit.gerome.eliminate`),
+R, K_t and K_e, with #sigma its tendons). It is the same elimination as the numeric GEROME-B (:func:`graspkit.algebra.gerome.eliminate`),
 with Delta = Phi_hh^-1 kept as a symbolic inverse. A block is a valid pivot (Definition 1) when
 it is square and not structurally zero; the stiffnesses, and the Schur complements the
 elimination meets, are taken to be invertible, as they are for a grasp with a canonical form.
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .actuation import PARAMETERS, actuation, pivot_order
+from ..model.actuation import PARAMETERS, actuation, pivot_order
 from .canonical import check_inputs
 from .gerome import eliminate
 
@@ -32,7 +32,7 @@ SYMBOLS = tuple(symbol for symbol, _, _ in PARAMETERS.values())
 
 def symbols(act=None):
     """(sizes, blocks): the size symbols by variable and the block symbols by printed name
-    (every parameter of :data:`graspkit.actuation.PARAMETERS`)."""
+    (every parameter of :data:`graspkit.model.actuation.PARAMETERS`)."""
     import sympy as sp
 
     act = actuation(act) if act is not None else actuation()

@@ -13,7 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .errors import GraspkitError
+from ..errors import GraspkitError
 
 __all__ = ["render_grasp"]
 
@@ -31,7 +31,7 @@ def _arrow(scene, a, b, width, rgba, kind=mujoco.mjtGeom.mjGEOM_ARROW) -> None:
 
 
 def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720, force: bool = False) -> Path:
-    """Render ``grasp`` (a :class:`~graspkit.grasp.Grasp`) to a PNG at ``path``."""
+    """Render ``grasp`` (a :class:`~graspkit.scene.grasp.Grasp`) to a PNG at ``path``."""
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise GraspkitError(f"{path}: pictures are written as .png")

@@ -23,7 +23,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .errors import GraspkitError
+from ..errors import GraspkitError
 
 __all__ = ["RecordingError", "Recorder", "geom_mesh"]
 
@@ -159,7 +159,7 @@ PRELOAD, PREDICTED, SIMULATED = (120, 120, 120, 255), (60, 130, 255, 255), (255,
 
 
 class ValidationRecording:
-    """Callbacks for :func:`graspkit.validation.validate` that log every replay to a recorder:
+    """Callbacks for :func:`graspkit.sim.validation.validate` that log every replay to a recorder:
     bodies and simulated contact forces along ``sim_time`` (runs one after another), the
     predicted forces of each case, the residual, and at the end the relative errors."""
 
@@ -226,7 +226,7 @@ def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) ->
     """Each basis vector of ``subspace`` as a loop of motion and force (like the paper's Fig. 3):
     q = q_ref + s alpha dq, u = s alpha du, fc = fc0 + s alpha dfc, s = sin(2 pi t), one second
     of ``sim_time`` per basis vector, alpha chosen so that the motion or the force change shows."""
-    from .simulation import SpringReplay
+    from ..sim.springs import SpringReplay
 
     replay = SpringReplay(grasp)
     m, d = replay.model, replay.data

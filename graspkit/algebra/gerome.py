@@ -15,7 +15,7 @@ U_g - G K_c G^T after the fc step, as eq. (23) shows. When a preferred pivot is 
 its turn, another block that satisfies Definition 1 is taken; when none does,
 :class:`NoPivotError` names the equations left.
 
-The result equals the direct canonical form (:func:`graspkit.canonical.canonical_form`); the
+The result equals the direct canonical form (:func:`graspkit.algebra.canonical.canonical_form`); the
 block structure is what the symbolic form of the cFGM is read from.
 """
 
@@ -24,9 +24,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from .actuation import actuation, pivot_order
+from ..errors import NoPivotError
+from ..model.actuation import actuation, pivot_order
 from .canonical import CanonicalForm, check_inputs, residual_of, split_columns
-from .errors import NoPivotError
 from .fgm import FGM
 
 __all__ = ["DEFAULT_PIVOTS", "pivot_preferences", "eliminate", "NumericBlocks", "gerome_b"]
@@ -44,7 +44,7 @@ DEFAULT_PIVOTS: tuple[tuple[str, str], ...] = (
 def pivot_preferences(inputs=None, act=None) -> tuple[tuple[str, str], ...]:
     """The pivots tried first, in order, for an input choice (footnote 5) and an actuation
     chain (default: the soft synergy, whose order is :data:`DEFAULT_PIVOTS` for dw, dsigma_r);
-    see :func:`graspkit.actuation.pivot_order`."""
+    see :func:`graspkit.model.actuation.pivot_order`."""
     act = actuation() if act is None else actuation(act)
     return pivot_order(act, check_inputs(inputs, act))
 
