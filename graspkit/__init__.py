@@ -44,7 +44,7 @@ _LAZY = {
     "symbolic_gerome_b": "algebra.symbolic",
     "load_spec": "scene.spec", "GraspSpec": "scene.spec",
     "load_grasp": "scene.grasp", "Grasp": "scene.grasp",
-    "SpringReplay": "sim.springs", "ContactReplay": "sim.contacts", "Replay": "sim.springs",
+    "SpringReplay": "sim.springs", "ContactReplay": "sim.contacts", "Replay": "sim.settle",
     "validate": "sim.validation", "Validation": "sim.validation",
     "load_matrix_file": "io.matrixfile", "save_matrix_file": "io.matrixfile",
     "Recorder": "io.recording", "record_subspace": "io.recording", "render_grasp": "io.render",

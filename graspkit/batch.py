@@ -43,7 +43,7 @@ def read_configs(path: str | Path) -> np.ndarray:
 
 
 def _init(spec_path: str) -> None:
-    from .scene.scene import compile_mjcf
+    from .scene.mjcf import compile_mjcf
     from .scene.spec import load_spec
 
     spec = load_spec(spec_path)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from graspkit.cli import main
-from graspkit.scene.scene import compile_mjcf
+from graspkit.scene.mjcf import compile_mjcf
 from graspkit.scene.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]

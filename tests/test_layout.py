@@ -113,6 +113,18 @@ def test_allowed_imports_pass(tmp_path):
     assert violations(path, ("algebra", "canonical")) == []
 
 
+def test_no_module_or_class_outgrows_a_screen_or_two():
+    long_modules, long_classes = [], []
+    for path, parts in _modules():
+        text = path.read_text()
+        if len(text.splitlines()) > 450:
+            long_modules.append(f"{path.name}: {len(text.splitlines())} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ClassDef) and node.end_lineno - node.lineno + 1 > 200:
+                long_classes.append(f"{'/'.join(parts)}.{node.name}: {node.end_lineno - node.lineno + 1} lines")
+    assert not long_modules and not long_classes, long_modules + long_classes
+
+
 def test_the_readme_layout_table_matches_the_tree():
     readme = (PKG.parent / "README.md").read_text()
     section = readme[readme.index("## Layout") :]

@@ -34,7 +34,7 @@ def test_there_are_models():
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.name for p in SCENES])
 def test_scene_compiles_and_steps_without_warnings(path):
-    from graspkit.scene.scene import compile_mjcf
+    from graspkit.scene.mjcf import compile_mjcf
 
     needs(path)
     m = compile_mjcf(path)

@@ -175,7 +175,7 @@ class ValidationRecording:
         recorder.set_time(0.0)
         replay.data.qpos[:] = replay.qpos_ref
         mujoco.mj_kinematics(replay.model, replay.data)
-        points, forces = replay.world_forces(replay.fc0)
+        points, forces = replay.forces.world_forces(replay.fc0)
         recorder.log_points(points)
         recorder.log_contacts("preload", points, forces, PRELOAD)
         recorder.text(f"grasp {grasp.spec.path}: {len(grasp.contacts)} contacts, joints {', '.join(grasp.joints)}")
@@ -196,7 +196,7 @@ class ValidationRecording:
         d = self.replay.data
         d.qpos[:] = self.replay.qpos_ref
         mujoco.mj_kinematics(self.replay.model, d)
-        points, forces = self.replay.world_forces(self.replay.fc0 + pred["fc"])
+        points, forces = self.replay.forces.world_forces(self.replay.fc0 + pred["fc"])
         self.rec.log_contacts("predicted", points, forces, PREDICTED)
         self.rec.text(f"case {label} at amplitude {amplitude:g}: dw = {np.round(dw, 6).tolist()}, "
                       f"d{self.replay.reference} = {np.round(dref, 6).tolist()}")
@@ -205,7 +205,7 @@ class ValidationRecording:
         self._last = t
         self.rec.set_time(t)
         self.rec.log_bodies(replay.data)
-        points, forces = replay.world_forces(state["fc"])
+        points, forces = replay.forces.world_forces(state["fc"])
         self.rec.log_contacts("simulated", points, forces, SIMULATED)
         residual = state.get("residual", replay.data.qfrc_applied[replay.dofs])  # rigid joints: the reduced one
         self.rec.scalar(f"residual/{self._label}", float(np.max(np.abs(residual))))
@@ -255,6 +255,6 @@ def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) ->
             mujoco.mj_kinematics(m, d)
             recorder.set_time(k + j / frames)
             recorder.log_bodies(d)
-            points, forces = replay.world_forces(replay.fc0 + s * alpha * v["fc"])
+            points, forces = replay.forces.world_forces(replay.fc0 + s * alpha * v["fc"])
             recorder.log_contacts("pattern", points, forces, SIMULATED)
             recorder.scalar(f"pattern/{subspace.name}/amplitude", s * alpha)

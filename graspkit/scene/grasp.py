@@ -29,6 +29,7 @@ from ..model.grasp_model import GraspModel
 from ..model.synergy import SynergyMap
 from .contact_models import ContactInfo, contact_frame
 from .couplings import Coupling, mjcf_coupling, position_kp
+from .detection import normal_stiffness, pair_wrench
 from .extraction import (
     Extraction,
     Kinematics,
@@ -36,7 +37,7 @@ from .extraction import (
     extract,
     material_contacts,
 )
-from .scene import Scene, load_scene, normal_stiffness, pair_wrench
+from .scene import Scene, load_scene
 from .spec import GraspSpec, load_spec
 
 __all__ = ["Grasp", "load_grasp"]

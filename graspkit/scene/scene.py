@@ -1,5 +1,5 @@
-"""MJCF scenes: compile, find the reference configuration, put the object on its virtual chain,
-and detect the hand/object contacts there.
+"""MJCF scenes: find the reference configuration, put the object on its virtual chain, and
+detect the hand/object contacts there (:mod:`graspkit.scene.detection`).
 
 :class:`Scene` owns the MuJoCo models and data of one analysis:
 
@@ -17,133 +17,27 @@ margin (touching geoms count); afterwards only kinematics is ever evaluated.
 
 from __future__ import annotations
 
-import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from ..errors import SceneError
+from .detection import DetectedContact, detect_contacts
+from .mjcf import compile_mjcf, load_mjspec
+from .mjcf import mj_name as _name
+from .mjcf import subtree as _subtree
 from .spec import GraspSpec
 
-__all__ = ["DetectedContact", "Scene", "load_scene", "pair_wrench", "normal_stiffness", "CHAIN_AXES"]
+__all__ = ["Scene", "load_scene", "CHAIN_AXES"]
 
 _OBJ = mujoco.mjtObj
 CHAIN_AXES = {
     True: (("x", "slide", 0), ("y", "slide", 1), ("rz", "hinge", 2)),
     False: (("x", "slide", 0), ("y", "slide", 1), ("z", "slide", 2), ("rx", "hinge", 0), ("ry", "hinge", 1), ("rz", "hinge", 2)),
 }
-
-
-@dataclass(frozen=True)
-class DetectedContact:
-    """A hand/object contact at the reference (analysis-model ids, world coordinates)."""
-
-    hand_body: int
-    object_body: int
-    hand_geom: int
-    object_geom: int
-    point: np.ndarray
-    normal: np.ndarray  # into the object
-    tangent: np.ndarray
-    distance: float
-    solref: np.ndarray
-    diag_a: float = float("nan")  # efc_diagA of the normal row in the detection pass
-    impedance: float = float("nan")  # the constraint impedance d there (efc_KBIP)
-
-
-def _name(m, kind, i, fallback: str) -> str:
-    return mujoco.mj_id2name(m, kind, i) or f"{fallback}{i}"
-
-
-def normal_stiffness(m: mujoco.MjModel, d: mujoco.MjData, c: "DetectedContact") -> tuple[float, str]:
-    """MuJoCo's incremental normal stiffness of contact ``c`` [N/m]: with solref = (-K, -B) it
-    pushes with K depth / ((1 - d) A) at rest (A the normal row's efc_diagA, d its impedance), so
-    the stiffness is K / ((1 - d) A). A and d come from the model's own contact of the same geom
-    pair in ``d`` (the reference state), else from the detection pass. Returns (k, where from)."""
-    K = -float(c.solref[0])
-    for k in range(d.ncon):
-        con = d.contact[k]
-        if {int(con.geom1), int(con.geom2)} == {c.hand_geom, c.object_geom} and con.efc_address >= 0:
-            A, imp = float(d.efc_diagA[con.efc_address]), float(d.efc_KBIP[con.efc_address, 2])
-            return K / ((1.0 - imp) * A), "reference contact"
-    if np.isfinite(c.diag_a) and np.isfinite(c.impedance):
-        return K / ((1.0 - c.impedance) * c.diag_a), "detection pass"
-    return K, "solref alone"
-
-
-def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom: int, point) -> tuple[np.ndarray, np.ndarray]:
-    """(F, M): the world force on the object from every MuJoCo contact between the two geoms,
-    and its moment about ``point`` (``mj_contactForce``; frame^T f acts on geom2)."""
-    F, M, f6 = np.zeros(3), np.zeros(3), np.zeros(6)
-    for k in range(d.ncon):
-        con = d.contact[k]
-        if {int(con.geom1), int(con.geom2)} != {hand_geom, object_geom} or con.efc_address < 0:
-            continue
-        mujoco.mj_contactForce(m, d, k, f6)
-        axes = np.array(con.frame).reshape(3, 3)
-        sign = 1.0 if con.geom2 == object_geom else -1.0
-        Fk = sign * axes.T @ f6[:3]
-        F += Fk
-        M += sign * axes.T @ f6[3:] + np.cross(np.array(con.pos) - point, Fk)
-    return F, M
-
-
-PKG = re.compile(r"pkg://([A-Za-z_][A-Za-z0-9_]*)/")
-
-
-def _package_root(name: str, path: Path) -> str:
-    import importlib.util
-
-    found = importlib.util.find_spec(name)
-    if found is None or not found.submodule_search_locations:
-        raise SceneError(
-            f"{path}: the scene uses files of the Python package {name!r}, which is not installed "
-            f"(pip install {name.replace('_', '-')}, or graspkit's extra for it)"
-        )
-    return str(Path(list(found.submodule_search_locations)[0]))
-
-
-def mjcf_text(path: Path) -> str | None:
-    """The MJCF with ``pkg://NAME/...`` paths expanded to the installed package's files, or None
-    when it uses none. ``pkg://`` makes a scene that includes a package's assets portable."""
-    text = path.read_text()
-    if "pkg://" not in text:
-        return None
-    return PKG.sub(lambda mo: _package_root(mo.group(1), path) + "/", text)
-
-
-def load_mjspec(path: Path) -> mujoco.MjSpec:
-    """An MjSpec of the MJCF at ``path`` (``pkg://`` paths expanded)."""
-    text = mjcf_text(path)
-    if text is None:
-        return mujoco.MjSpec.from_file(str(path))
-    spec = mujoco.MjSpec.from_string(text)
-    spec.modelfiledir = str(path.parent)
-    return spec
-
-
-def compile_mjcf(path: Path) -> mujoco.MjModel:
-    if not path.is_file():
-        raise SceneError(f"{path}: no such MJCF file")
-    try:
-        text = mjcf_text(path)
-        if text is None:
-            return mujoco.MjModel.from_xml_path(str(path))
-        return load_mjspec(path).compile()
-    except ValueError as exc:
-        raise SceneError(f"{path}: MuJoCo could not compile it: {str(exc).strip()}") from None
-
-
-def _subtree(m, root: int) -> set[int]:
-    out = {root}
-    for b in range(root + 1, m.nbody):
-        if m.body_parentid[b] in out:
-            out.add(b)
-    return out
 
 
 @dataclass
@@ -235,7 +129,7 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     hand_new = tuple(mapping[j] for j in hand)
     if spec.planar:
         _check_planar(spec, am, ad, qpos, hand_new)
-    contacts = _detect(spec, am, ad, qpos, obj, obj_tree, hand_new, notes)
+    contacts = detect_contacts(spec, am, ad, qpos, obj_tree, hand_new, notes)
     scene = Scene(spec, m, d, am, ad, obj, hand_new, tuple(chain), qpos, contacts, notes, mjspec)
     scene.reset()
     return scene
@@ -371,94 +265,3 @@ def _check_planar(spec, m, d, qpos, hand) -> None:
                 f"{spec.path}: planar = true, but joint {_name(m, _OBJ.mjOBJ_JOINT, j, 'joint')!r} moves out of the XY plane "
                 f"(axis {np.round(axis, 4).tolist()}); planar hinges turn about z, slides move in the plane"
             )
-
-
-def _detect(spec, m, d, qpos, obj, obj_tree, hand, notes) -> list[DetectedContact]:
-    moved = set()
-    for j in hand:
-        moved |= _subtree(m, m.jnt_bodyid[j])
-    margin = m.geom_margin.copy()
-    m.geom_margin[:] = np.maximum(margin, spec.contacts.margin)
-    try:
-        d.qpos[:] = qpos
-        mujoco.mj_fwdPosition(m, d)
-        found, hand_hand, environment = [], 0, 0
-        for c in d.contact[: d.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 < 0 or g2 < 0:
-                continue
-            b1, b2 = m.geom_bodyid[g1], m.geom_bodyid[g2]
-            in1, in2 = b1 in obj_tree, b2 in obj_tree
-            if in1 == in2:
-                hand_hand += int(b1 in moved and b2 in moved)
-                continue
-            hand_geom, object_geom, sign = (g2, g1, -1.0) if in1 else (g1, g2, 1.0)
-            if m.geom_bodyid[hand_geom] not in moved:
-                environment += 1
-                continue
-            frame = np.array(c.frame).reshape(3, 3)
-            adr = int(c.efc_address)
-            found.append(
-                DetectedContact(
-                    int(m.geom_bodyid[hand_geom]), int(m.geom_bodyid[object_geom]), hand_geom, object_geom,
-                    np.array(c.pos), sign * frame[0], sign * frame[1], float(c.dist), np.array(c.solref),
-                    float(d.efc_diagA[adr]) if adr >= 0 else float("nan"),
-                    float(d.efc_KBIP[adr, 2]) if adr >= 0 else float("nan"),
-                )
-            )
-        if hand_hand:
-            notes.append(f"contacts: {hand_hand} contact(s) between hand links excluded (the model has hand/object contacts only)")
-        if environment:
-            notes.append(f"contacts: {environment} contact(s) between the object and the environment excluded")
-        if not found:
-            raise SceneError(_no_contact_message(spec, m, d, obj_tree, moved))
-    finally:
-        m.geom_margin[:] = margin
-    return _order(spec, m, found)
-
-
-def _no_contact_message(spec, m, d, obj_tree, moved) -> str:
-    best = (np.inf, None, None)
-    fromto = np.zeros(6)
-    hand_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in moved]
-    object_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in obj_tree]
-    for g1 in hand_geoms:
-        for g2 in object_geoms:
-            dist = mujoco.mj_geomDistance(m, d, g1, g2, 1e6, fromto)
-            if dist < best[0]:
-                best = (dist, g1, g2)
-    where = (
-        f"the closest hand/object pair is {_name(m, _OBJ.mjOBJ_GEOM, best[1], 'geom')!r} / "
-        f"{_name(m, _OBJ.mjOBJ_GEOM, best[2], 'geom')!r} at distance {best[0]:.4g}"
-        if best[1] is not None
-        else "the hand or the object has no geoms"
-    )
-    return (
-        f"{spec.path}: no hand/object contact at the reference (margin {spec.contacts.margin:g}); {where}. "
-        "Close the hand (another keyframe, or reference.source = 'settle') or raise contacts.margin"
-    )
-
-
-def _order(spec, m, found: list[DetectedContact]) -> list[DetectedContact]:
-    order = spec.contacts.order
-    if order is None:
-        return found
-    labels = [
-        (_name(m, _OBJ.mjOBJ_BODY, c.hand_body, "body"), _name(m, _OBJ.mjOBJ_GEOM, c.hand_geom, "geom")) for c in found
-    ]
-    rank = []
-    for names in labels:
-        hits = [i for i, key in enumerate(order) if key in names]
-        if not hits:
-            raise SceneError(
-                f"{spec.path}: contacts.order does not name the contact of hand body {names[0]!r} (geom {names[1]!r}); "
-                f"the contacts are on {', '.join(n[0] for n in labels)}"
-            )
-        rank.append(hits[0])
-    unused = [key for i, key in enumerate(order) if i not in rank]
-    if unused:
-        raise SceneError(
-            f"{spec.path}: contacts.order names {', '.join(map(repr, unused))}, which touch no object; "
-            f"the contacts are on hand bodies {', '.join(n[0] for n in labels)}"
-        )
-    return [found[i] for i in sorted(range(len(found)), key=lambda i: (rank[i], i))]

@@ -5,7 +5,7 @@ contacts), and gives the settled deviations and their comparison with eq. (18) (
 from .._lazy import exporter
 
 _EXPORTS = {
-    "SpringReplay": "springs", "ContactReplay": "contacts", "Replay": "springs", "Settle": "springs",
+    "SpringReplay": "springs", "ContactReplay": "contacts", "Replay": "settle", "Settle": "settle",
     "validate": "validation", "Validation": "validation", "Case": "validation", "unit_cases": "validation",
     "input_cases": "validation", "subspace_cases": "validation", "DEFAULT_AMPLITUDES": "validation",
 }

@@ -40,9 +40,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ..errors import SimulationError
+from ..scene.detection import pair_wrench
 from ..scene.grasp import Grasp
-from ..scene.scene import pair_wrench
-from .springs import Replay, Settle, SimulationError, SpringReplay
+from .settle import Replay, Settle
+from .springs import SpringReplay
 
 __all__ = ["ContactReplay", "LIMITATIONS"]
 
@@ -185,9 +187,7 @@ class ContactReplay(SpringReplay):
         scene = self.grasp.scene
         out = []
         for c, mc in zip(scene.contacts, self.contacts):
-            Ro = d.xmat[mc.object_body].reshape(3, 3)
-            Rc = Ro @ self.R_ref[mc.object_body].T @ mc.frame
-            p_o = d.xpos[mc.object_body] + Ro @ mc.r_object
+            Rc, p_o = self.forces.contact_frame(mc)
             F, M = pair_wrench(m, d, c.hand_geom, c.object_geom, p_o)
             out.append(mc.B @ np.concatenate([Rc.T @ F, Rc.T @ M]))
         return np.concatenate(out)
@@ -195,7 +195,7 @@ class ContactReplay(SpringReplay):
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
         return qfrc[self.dofs] + self.data.qfrc_constraint[self.dofs]
 
-    def _final_state(self, dw, dref, state: dict) -> dict:
+    def final_state(self, dw, dref, state: dict) -> dict:
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)  # contact forces consistent with the final positions
         qfrc = np.zeros(m.nv)

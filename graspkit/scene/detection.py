@@ -1,0 +1,162 @@
+"""Hand/object contacts at the reference: detected once by MuJoCo's collider (every geom margin
+raised to the spec's margin, so touching geoms count), oriented into the object, ordered as the
+spec asks; and what MuJoCo's own contacts say of a pair (its normal stiffness, its wrench)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..errors import SceneError
+from .mjcf import mj_name as _name
+from .mjcf import subtree as _subtree
+
+__all__ = ["DetectedContact", "detect_contacts", "normal_stiffness", "pair_wrench"]
+
+_OBJ = mujoco.mjtObj
+
+
+@dataclass(frozen=True)
+class DetectedContact:
+    """A hand/object contact at the reference (analysis-model ids, world coordinates)."""
+
+    hand_body: int
+    object_body: int
+    hand_geom: int
+    object_geom: int
+    point: np.ndarray
+    normal: np.ndarray  # into the object
+    tangent: np.ndarray
+    distance: float
+    solref: np.ndarray
+    diag_a: float = float("nan")  # efc_diagA of the normal row in the detection pass
+    impedance: float = float("nan")  # the constraint impedance d there (efc_KBIP)
+
+
+def normal_stiffness(m: mujoco.MjModel, d: mujoco.MjData, c: "DetectedContact") -> tuple[float, str]:
+    """MuJoCo's incremental normal stiffness of contact ``c`` [N/m]: with solref = (-K, -B) it
+    pushes with K depth / ((1 - d) A) at rest (A the normal row's efc_diagA, d its impedance), so
+    the stiffness is K / ((1 - d) A). A and d come from the model's own contact of the same geom
+    pair in ``d`` (the reference state), else from the detection pass. Returns (k, where from)."""
+    K = -float(c.solref[0])
+    for k in range(d.ncon):
+        con = d.contact[k]
+        if {int(con.geom1), int(con.geom2)} == {c.hand_geom, c.object_geom} and con.efc_address >= 0:
+            A, imp = float(d.efc_diagA[con.efc_address]), float(d.efc_KBIP[con.efc_address, 2])
+            return K / ((1.0 - imp) * A), "reference contact"
+    if np.isfinite(c.diag_a) and np.isfinite(c.impedance):
+        return K / ((1.0 - c.impedance) * c.diag_a), "detection pass"
+    return K, "solref alone"
+
+
+def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom: int, point) -> tuple[np.ndarray, np.ndarray]:
+    """(F, M): the world force on the object from every MuJoCo contact between the two geoms,
+    and its moment about ``point`` (``mj_contactForce``; frame^T f acts on geom2)."""
+    F, M, f6 = np.zeros(3), np.zeros(3), np.zeros(6)
+    for k in range(d.ncon):
+        con = d.contact[k]
+        if {int(con.geom1), int(con.geom2)} != {hand_geom, object_geom} or con.efc_address < 0:
+            continue
+        mujoco.mj_contactForce(m, d, k, f6)
+        axes = np.array(con.frame).reshape(3, 3)
+        sign = 1.0 if con.geom2 == object_geom else -1.0
+        Fk = sign * axes.T @ f6[:3]
+        F += Fk
+        M += sign * axes.T @ f6[3:] + np.cross(np.array(con.pos) - point, Fk)
+    return F, M
+
+
+
+def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedContact]:
+    """The contacts between the object's bodies (``obj_tree``) and the bodies the ``hand`` joints
+    move, at ``qpos``; excluded hand/hand and object/environment contacts are counted in ``notes``."""
+    moved = set()
+    for j in hand:
+        moved |= _subtree(m, m.jnt_bodyid[j])
+    margin = m.geom_margin.copy()
+    m.geom_margin[:] = np.maximum(margin, spec.contacts.margin)
+    try:
+        d.qpos[:] = qpos
+        mujoco.mj_fwdPosition(m, d)
+        found, hand_hand, environment = [], 0, 0
+        for c in d.contact[: d.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 < 0 or g2 < 0:
+                continue
+            b1, b2 = m.geom_bodyid[g1], m.geom_bodyid[g2]
+            in1, in2 = b1 in obj_tree, b2 in obj_tree
+            if in1 == in2:
+                hand_hand += int(b1 in moved and b2 in moved)
+                continue
+            hand_geom, object_geom, sign = (g2, g1, -1.0) if in1 else (g1, g2, 1.0)
+            if m.geom_bodyid[hand_geom] not in moved:
+                environment += 1
+                continue
+            frame = np.array(c.frame).reshape(3, 3)
+            adr = int(c.efc_address)
+            found.append(
+                DetectedContact(
+                    int(m.geom_bodyid[hand_geom]), int(m.geom_bodyid[object_geom]), hand_geom, object_geom,
+                    np.array(c.pos), sign * frame[0], sign * frame[1], float(c.dist), np.array(c.solref),
+                    float(d.efc_diagA[adr]) if adr >= 0 else float("nan"),
+                    float(d.efc_KBIP[adr, 2]) if adr >= 0 else float("nan"),
+                )
+            )
+        if hand_hand:
+            notes.append(f"contacts: {hand_hand} contact(s) between hand links excluded (the model has hand/object contacts only)")
+        if environment:
+            notes.append(f"contacts: {environment} contact(s) between the object and the environment excluded")
+        if not found:
+            raise SceneError(_no_contact_message(spec, m, d, obj_tree, moved))
+    finally:
+        m.geom_margin[:] = margin
+    return _order(spec, m, found)
+
+
+def _no_contact_message(spec, m, d, obj_tree, moved) -> str:
+    best = (np.inf, None, None)
+    fromto = np.zeros(6)
+    hand_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in moved]
+    object_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in obj_tree]
+    for g1 in hand_geoms:
+        for g2 in object_geoms:
+            dist = mujoco.mj_geomDistance(m, d, g1, g2, 1e6, fromto)
+            if dist < best[0]:
+                best = (dist, g1, g2)
+    where = (
+        f"the closest hand/object pair is {_name(m, _OBJ.mjOBJ_GEOM, best[1], 'geom')!r} / "
+        f"{_name(m, _OBJ.mjOBJ_GEOM, best[2], 'geom')!r} at distance {best[0]:.4g}"
+        if best[1] is not None
+        else "the hand or the object has no geoms"
+    )
+    return (
+        f"{spec.path}: no hand/object contact at the reference (margin {spec.contacts.margin:g}); {where}. "
+        "Close the hand (another keyframe, or reference.source = 'settle') or raise contacts.margin"
+    )
+
+
+def _order(spec, m, found: list[DetectedContact]) -> list[DetectedContact]:
+    order = spec.contacts.order
+    if order is None:
+        return found
+    labels = [
+        (_name(m, _OBJ.mjOBJ_BODY, c.hand_body, "body"), _name(m, _OBJ.mjOBJ_GEOM, c.hand_geom, "geom")) for c in found
+    ]
+    rank = []
+    for names in labels:
+        hits = [i for i, key in enumerate(order) if key in names]
+        if not hits:
+            raise SceneError(
+                f"{spec.path}: contacts.order does not name the contact of hand body {names[0]!r} (geom {names[1]!r}); "
+                f"the contacts are on {', '.join(n[0] for n in labels)}"
+            )
+        rank.append(hits[0])
+    unused = [key for i, key in enumerate(order) if i not in rank]
+    if unused:
+        raise SceneError(
+            f"{spec.path}: contacts.order names {', '.join(map(repr, unused))}, which touch no object; "
+            f"the contacts are on hand bodies {', '.join(n[0] for n in labels)}"
+        )
+    return [found[i] for i in sorted(range(len(found)), key=lambda i: (rank[i], i))]
