@@ -5,7 +5,7 @@
                           [--rtol R] [--exact] [--method lu|gerome-b] [--matrices]
     graspkit extract SPEC.toml -o FILE.npz [--force]
     graspkit validate SPEC.toml [--dref ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
-                                [--mode springs|contacts] [--rrd FILE] [--force] [--json]
+                                [--mode springs|contacts|statics] [--rrd FILE] [--force] [--json]
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
@@ -96,8 +96,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="a direction of the actuation's reference input (dsigma_r, dq_r or dsigma)")
     v.add_argument("--subspace", metavar="NAME", help="replay every basis vector of a subspace (e.g. kinematic_grasp)")
     v.add_argument("--amplitudes", type=_vector, metavar="a1,a2,..", help="amplitudes (default 0.01,0.003,0.001)")
-    v.add_argument("--mode", choices=("springs", "contacts"), default="springs",
-                   help="springs: contacts as graspkit's linear springs (default); contacts: MuJoCo's own contacts")
+    v.add_argument("--mode", choices=("springs", "contacts", "statics"), default="springs",
+                   help="springs: contacts as graspkit's linear springs, simulated (default); contacts: MuJoCo's own "
+                        "contacts; statics: the same model as springs, its exact equilibria by Newton's method")
     v.add_argument("--rrd", metavar="FILE", help="write a Rerun recording of the replays")
     v.add_argument("--force", action="store_true", help="overwrite the recording if it exists")
     v.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
@@ -205,7 +206,7 @@ def cmd_extract(args) -> int:
 
 def cmd_validate(args) -> int:
     from .scene.grasp import load_grasp
-    from .sim.validation import DEFAULT_AMPLITUDES, input_cases, subspace_cases, validate
+    from .sim.validation import DEFAULT_AMPLITUDES, input_cases, make_replay, subspace_cases, validate
 
     _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
@@ -217,14 +218,7 @@ def cmd_validate(args) -> int:
     elif args.dw is not None or args.dref is not None:
         cases = input_cases(grasp, dw=args.dw, dref=args.dref, names=("--dw", "--dref"))
     amplitudes = args.amplitudes if args.amplitudes is not None else DEFAULT_AMPLITUDES
-    if args.mode == "springs":
-        from .sim.springs import SpringReplay
-
-        replay = SpringReplay(grasp)
-    else:
-        from .sim.contacts import ContactReplay
-
-        replay = ContactReplay(grasp)
+    replay = make_replay(grasp, args.mode)
     hooks = {}
     recorder = None
     if args.rrd:

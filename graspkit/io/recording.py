@@ -169,7 +169,7 @@ class ValidationRecording:
         force = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
         recorder.configure(extent=float(replay.model.stat.extent), force=force)
         recorder.log_scene(replay.model)
-        self.frame_every = frame_every if frame_every is not None else 0.05 * 2 * np.pi / replay.omega_min
+        self.frame_every = frame_every if frame_every is not None else replay.frame_period
         self._last = 0.0
         self._label = ""
         recorder.set_time(0.0)
@@ -180,10 +180,8 @@ class ValidationRecording:
         recorder.log_contacts("preload", points, forces, PRELOAD)
         recorder.text(f"grasp {grasp.spec.path}: {len(grasp.contacts)} contacts, joints {', '.join(grasp.joints)}")
         recorder.text(
-            f"settings: mode {'contacts' if hasattr(replay, 'window') else 'springs'}, conventions "
-            f"jacobian={grasp.spec.conventions.jacobian} wrench={grasp.spec.conventions.wrench}, tolerance "
-            f"{replay.tolerance:g}, time step {replay.model.opt.timestep:g} s, slowest/fastest mode "
-            f"{replay.omega_min:.3g}/{replay.omega_max:.3g} rad/s, reference residual {replay.reference_residual():.2e}"
+            f"settings: {replay.settings()}, conventions jacobian={grasp.spec.conventions.jacobian} "
+            f"wrench={grasp.spec.conventions.wrench}, reference residual {replay.reference_residual():.2e}"
         )
         for note in grasp.notes + tuple(getattr(replay, "notes", ())):
             recorder.text(f"note: {note}")
@@ -207,7 +205,8 @@ class ValidationRecording:
         self.rec.log_bodies(replay.data)
         points, forces = replay.forces.world_forces(state["fc"])
         self.rec.log_contacts("simulated", points, forces, SIMULATED)
-        residual = state.get("residual", replay.data.qfrc_applied[replay.dofs])  # rigid joints: the reduced one
+        # rigid joints and statics keep their own (reduced, relative) residual
+        residual = state["residual"] if "residual" in state else replay.data.qfrc_applied[replay.dofs]
         self.rec.scalar(f"residual/{self._label}", float(np.max(np.abs(residual))))
 
     def finish(self, validation) -> None:

@@ -61,6 +61,8 @@ class ContactReplay(SpringReplay):
     """Contacts-mode replay (see the module doc). ``impedance`` is d, ``friction`` the sliding
     friction coefficient of every pair."""
 
+    mode = "contacts"
+
     def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = 10.0,
                  settle_fraction: float = 1e-2, **kwargs):
         if grasp.model.actuation.rigid:

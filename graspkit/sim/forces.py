@@ -48,11 +48,12 @@ class SpringForces:
         Ro = d.xmat[c.object_body].reshape(3, 3)
         return Ro @ self.R_ref[c.object_body].T @ c.frame, d.xpos[c.object_body] + Ro @ c.r_object
 
-    def springs(self, qfrc: np.ndarray) -> np.ndarray:
-        """fc = fc0 + K_c p between the material points (shape (c,)); their forces on the object
-        and the hand links are added to ``qfrc`` (nv,)."""
-        m, d = self.model, self.data
-        p, frames = [], []
+    def displacement(self) -> np.ndarray:
+        """p (c,): each contact's hand material frame relative to the object's, in the contact
+        frame (translation R_c^T (p_h - p_o), then the rotation vector of the relative rotation),
+        the components its model keeps; zero at the reference."""
+        d = self.data
+        p = []
         for c in self.contacts:
             Rh, Ro = d.xmat[c.hand_body].reshape(3, 3), d.xmat[c.object_body].reshape(3, 3)
             dRo = Ro @ self.R_ref[c.object_body].T
@@ -61,15 +62,32 @@ class SpringForces:
             p_o = d.xpos[c.object_body] + Ro @ c.r_object
             rel = rotvec((Rh @ self.R_ref[c.hand_body].T) @ dRo.T)
             p.append(c.B @ np.concatenate([Rc.T @ (p_h - p_o), Rc.T @ rel]))
-            frames.append((Rc, p_h, p_o))
-        fc = self.fc0 + self.Kc @ np.concatenate(p)
+        return np.concatenate(p)
+
+    def apply(self, fc: np.ndarray, qfrc: np.ndarray) -> None:
+        """Add the generalized forces of the contact forces ``fc`` (c,) to ``qfrc`` (nv,): fc on
+        the object at its material points, -fc on the hand links at theirs (at the object's for
+        ``conventions.jacobian = "coincident"``). On the hand dofs this adds -J(q, u)^T fc, on
+        the object chain G(u) fc."""
+        m, d = self.model, self.data
         start = 0
-        for c, (Rc, p_h, p_o), size in zip(self.contacts, frames, self.sizes):
+        for c, size in zip(self.contacts, self.sizes):
+            Rc, p_o = self.contact_frame(c)
             w6 = c.B.T @ fc[start : start + size]
             start += size
             F, M = Rc @ w6[:3], Rc @ w6[3:]
             mujoco.mj_applyFT(m, d, F, M, p_o, c.object_body, qfrc)
-            mujoco.mj_applyFT(m, d, -F, -M, p_h if self.point == "material" else p_o, c.hand_body, qfrc)
+            if self.point == "material":
+                p_h = d.xpos[c.hand_body] + d.xmat[c.hand_body].reshape(3, 3) @ c.r_hand
+            else:
+                p_h = p_o
+            mujoco.mj_applyFT(m, d, -F, -M, p_h, c.hand_body, qfrc)
+
+    def springs(self, qfrc: np.ndarray) -> np.ndarray:
+        """fc = fc0 + K_c p between the material points (shape (c,)); their forces on the object
+        and the hand links are added to ``qfrc`` (nv,)."""
+        fc = self.fc0 + self.Kc @ self.displacement()
+        self.apply(fc, qfrc)
         return fc
 
     def wrench(self, w: np.ndarray, qfrc: np.ndarray, object_dofs: np.ndarray) -> None:

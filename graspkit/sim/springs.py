@@ -55,6 +55,8 @@ class SpringReplay:
     for other chains), of size ``nref``.
     """
 
+    mode = "springs"
+
     def __init__(self, grasp: Grasp, *, tolerance: float = 1e-9, max_time: float | None = None):
         if grasp.scene is None or not grasp.material:
             raise SimulationError("spring mode needs a grasp extracted from an MJCF spec (graspkit.load_grasp)")
@@ -117,6 +119,15 @@ class SpringReplay:
     def timestep(self) -> float:
         return float(self.model.opt.timestep)
 
+    @property
+    def frame_period(self) -> float:
+        """Recordings: simulated seconds between frames (1/20 of the slowest period)."""
+        return 0.05 * 2 * np.pi / self.omega_min
+
+    def settings(self) -> str:
+        return f"mode {self.mode}, settle tolerance {self.tolerance:g} of the displacement scale, time step " \
+               f"{self.timestep:g} s, slowest/fastest mode {self.omega_min:.3g}/{self.omega_max:.3g} rad/s"
+
     # --- forces -----------------------------------------------------------------------------
     def _state_forces(self, dw, dref, qfrc: np.ndarray) -> dict:
         """Add every model force at the current kinematics to ``qfrc``; returns the state
@@ -132,9 +143,8 @@ class SpringReplay:
         self.forces.wrench(self.w0 + dw, qfrc, self.object_dofs)
         return state
 
-    def _contact_forces(self, qfrc: np.ndarray) -> np.ndarray:
+    def _contact_forces(self, qfrc: np.ndarray) -> np.ndarray:  # contacts mode measures MuJoCo's instead
         return self.forces.springs(qfrc)
-
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
         """The static generalized-force residual on the hand and chain dofs."""
         return qfrc[self.dofs]

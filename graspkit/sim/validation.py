@@ -34,7 +34,7 @@ from ..errors import InputError
 from ..scene.grasp import Grasp
 
 __all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
-           "validated_variables", "input_cases"]
+           "validated_variables", "input_cases", "MODES", "make_replay"]
 
 #: the variables every validation compares; an actuation chain adds its own outputs
 VARIABLES = ("fc", "u", "q", "tau")
@@ -44,6 +44,8 @@ DEFAULT_AMPLITUDES = (1e-2, 3e-3, 1e-3)
 NEGLIGIBLE = 1e-6
 #: relative errors below this are the replay's resolution (see the module doc)
 PRECISION = 1e-6
+#: how a prediction is replayed: spring-mode simulation, MuJoCo's contacts, or exact statics
+MODES = ("springs", "contacts", "statics")
 
 
 @dataclass(frozen=True)
@@ -100,8 +102,10 @@ class Validation:
         return min(orders) if orders else None
 
     def report(self) -> str:
-        lines = [f"validation by simulation ({self.mode} mode), reference residual {self.reference_residual:.1e}"]
+        how = "statics (Newton on the equilibrium manifold)" if self.mode == "statics" else f"simulation ({self.mode} mode)"
+        lines = [f"validation by {how}, reference residual {self.reference_residual:.1e}"]
         lines += [f"note: {n}" for n in self.notes]
+        replayed = "solved" if self.mode == "statics" else "simulated"
         for c in self.cases:
             lines.append(f"{c.label}: amplitudes {', '.join(f'{a:g}' for a in c.amplitudes)}"
                          + ("" if all(c.settled) else "  NOT SETTLED"))
@@ -109,7 +113,7 @@ class Validation:
                 err, order = c.relative_error[v], c.order[v]
                 if err is None:
                     absolute = ", ".join(f"{e:.2e}" for e in c.absolute_error[v])
-                    lines.append(f"  d{v:6s} prediction negligible; simulated {absolute}"
+                    lines.append(f"  d{v:6s} prediction negligible; {replayed} {absolute}"
                                  + (f"   order {order:.2f}" if order is not None else ""))
                 else:
                     errs = ", ".join(f"{e:.2e}" for e in err)
@@ -167,6 +171,23 @@ def subspace_cases(grasp: Grasp, name: str) -> list[tuple[str, np.ndarray, np.nd
     return [(f"{name}[{k}]", sub.vector(k)["w"], sub.vector(k)[ref]) for k in range(sub.dim)]
 
 
+def make_replay(grasp: Grasp, mode: str):
+    """The replay of ``mode`` (one of :data:`MODES`) for ``grasp``."""
+    if mode == "springs":
+        from .springs import SpringReplay
+
+        return SpringReplay(grasp)
+    if mode == "contacts":
+        from .contacts import ContactReplay
+
+        return ContactReplay(grasp)
+    if mode == "statics":
+        from .statics import StaticReplay
+
+        return StaticReplay(grasp)
+    raise InputError(f"mode {mode!r} is unknown; expected one of {', '.join(MODES)}")
+
+
 def fit_order(amplitudes: Sequence[float], errors: Sequence[float]) -> float | None:
     a, e = np.asarray(amplitudes, float), np.asarray(errors, float)
     if a.size < 2 or np.any(e <= 0) or np.ptp(np.log(a)) == 0:
@@ -184,12 +205,15 @@ def validate(
     on_frame=None,
     frame_every: float | None = None,
     replay=None,
-    precision: float = PRECISION,
+    precision: float | None = None,
     on_case=None,
 ) -> Validation:
-    """Replay ``cases`` (default :func:`unit_cases`) at ``amplitudes`` and compare with eq. (18)."""
-    if mode not in ("springs", "contacts"):
-        raise InputError(f"mode {mode!r} is unknown; expected 'springs' or 'contacts'")
+    """Replay ``cases`` (default :func:`unit_cases`) at ``amplitudes`` and compare with eq. (18).
+
+    ``mode`` is one of :data:`MODES`; ``precision`` defaults to the replay's own
+    (:data:`PRECISION` for the simulations, Newton's resolution for statics)."""
+    if mode not in MODES:
+        raise InputError(f"mode {mode!r} is unknown; expected one of {', '.join(MODES)}")
     amplitudes = tuple(float(a) for a in amplitudes)
     if not amplitudes or any(not np.isfinite(a) or a <= 0 for a in amplitudes):
         raise InputError(f"amplitudes must be positive numbers, got {list(amplitudes)}")
@@ -197,14 +221,9 @@ def validate(
     ref = grasp.model.actuation.reference
     variables = validated_variables(cf)
     if replay is None:
-        if mode == "springs":
-            from .springs import SpringReplay
-
-            replay = SpringReplay(grasp)
-        else:
-            from .contacts import ContactReplay
-
-            replay = ContactReplay(grasp)
+        replay = make_replay(grasp, mode)
+    if precision is None:
+        precision = getattr(replay, "precision", PRECISION)
     cases = list(unit_cases(grasp) if cases is None else cases)
     results = []
     total = len(cases) * len(amplitudes)
