@@ -33,6 +33,7 @@ from .errors import (
     StiffnessError,
 )
 from .model.actuation import PARTS, Actuation, actuation
+from .model.friction import FrictionCones
 from .model.grasp_model import GraspModel
 from .model.synergy import SynergyMap
 
@@ -46,8 +47,10 @@ _LAZY = {
     "load_grasp": "scene.grasp", "Grasp": "scene.grasp",
     "SpringReplay": "sim.springs", "ContactReplay": "sim.contacts", "Replay": "sim.settle",
     "validate": "sim.validation", "Validation": "sim.validation",
+    "Manifold": "sim.manifold", "solve_equilibrium": "sim.manifold", "steer": "sim.steering",
     "load_matrix_file": "io.matrixfile", "save_matrix_file": "io.matrixfile",
     "Recorder": "io.recording", "record_subspace": "io.recording", "render_grasp": "io.render",
+    "render_path": "io.render",
     "run_batch": "batch",
 }
 __getattr__ = exporter(__name__, _LAZY)
@@ -60,6 +63,7 @@ def __dir__() -> list[str]:
 __all__ = [
     "GraspModel",
     "SynergyMap",
+    "FrictionCones",
     "FGM",
     "assemble_fgm",
     "VARIABLES",

@@ -7,6 +7,8 @@
     graspkit validate SPEC.toml [--dref ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
                                 [--mode springs|contacts|statics] [--rrd FILE] [--force] [--json]
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
+    graspkit steer SPEC.toml (--target-u ..|--target-margin M|--target-fc ..|--load K|--target-w ..)
+                             [--steps N] [--budget S] [--json] [--rrd FILE] [--png FILE] [--force]
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
     graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
@@ -29,7 +31,8 @@ from . import __version__
 from .algebra.linalg import DEFAULT_RTOL
 from .errors import GraspkitError, InputError
 
-VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "--dsigma", "--dref", "--amplitudes")
+VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "--dsigma", "--dref", "--amplitudes",
+                  "--target-u", "--target-fc", "--target-w", "--target-margin")
 #: the second inputs of the actuation chains (graspkit.model.actuation), as analyze options
 ACTUATION_INPUTS = ("dsigma_r", "deta", "dq_r", "dtau", "dsigma")
 
@@ -110,6 +113,28 @@ def _parser() -> argparse.ArgumentParser:
     an.add_argument("--subspace", required=True, metavar="NAME")
     an.add_argument("--rrd", required=True, metavar="FILE")
     an.add_argument("--force", action="store_true", help="overwrite the recording if it exists")
+
+    st = sub.add_parser("steer", help="steer the grasp along its equilibrium manifold toward a goal (Sec. 5)",
+                        description="Follow the equilibrium manifold (eq. 27) from the reference by predictor-corrector "
+                        "continuation toward one goal, checking every contact's friction cone at every point.")
+    st.add_argument("spec", metavar="SPEC.toml")
+    goal = st.add_mutually_exclusive_group(required=True)
+    goal.add_argument("--target-u", type=_vector, metavar="a,b,..",
+                      help="move the object by du (its virtual chain: x,y,alpha planar; x,y,z,rx,ry,rz spatial), wrench held")
+    goal.add_argument("--target-margin", type=float, metavar="M",
+                      help="scale the internal forces until the smallest friction margin is M [N]")
+    goal.add_argument("--target-fc", type=_vector, metavar="a,b,..",
+                      help="move the contact forces toward this pattern (absolute, in fc order) by internal forces")
+    goal.add_argument("--load", type=float, metavar="K",
+                      help="load the object up to K times its reference external load w0 (e.g. its weight), holding it")
+    goal.add_argument("--target-w", type=_vector, metavar="a,b,..", help="load the object by dw, holding it")
+    st.add_argument("--steps", type=int, default=20, help="steps along the path, at least (default 20)")
+    st.add_argument("--budget", type=float, default=120.0, help="wall-clock limit for the whole path [s] (default 120)")
+    st.add_argument("--json", action="store_true",
+                    help="print {reached, stopped, path: [{inputs, u, q, fc, residual, margins, cond}, ..]}")
+    st.add_argument("--rrd", metavar="FILE", help="write a Rerun recording of the path (timeline 'step')")
+    st.add_argument("--png", metavar="FILE", help="write a filmstrip picture of the path")
+    st.add_argument("--force", action="store_true", help="overwrite the recording or picture if it exists")
 
     vw = sub.add_parser("view", help="open a recording in the Rerun viewer")
     vw.add_argument("rrd", metavar="FILE.rrd")
@@ -256,6 +281,36 @@ def cmd_animate(args) -> int:
     return 0
 
 
+def cmd_steer(args) -> int:
+    from .scene.grasp import load_grasp
+    from .sim.manifold import Manifold
+    from .sim.steering import goal_of, steer
+
+    _refuse_existing(args.rrd, args.force)
+    _refuse_existing(args.png, args.force)
+    if args.steps < 1 or not args.budget > 0:
+        raise InputError(f"--steps must be a positive whole number and --budget a positive time; got {args.steps}, "
+                         f"{args.budget}")
+    grasp = load_grasp(args.spec, progress=_progress)
+    manifold = Manifold(grasp)
+    goal = goal_of(manifold, target_u=args.target_u, target_margin=args.target_margin, target_fc=args.target_fc,
+                   load=args.load, target_w=args.target_w)
+    path = steer(manifold, goal, steps=args.steps, budget=args.budget, progress=_progress)
+    if args.rrd:
+        from .io.recording import Recorder, record_path
+
+        recorder = Recorder(args.rrd, force=args.force)
+        record_path(recorder, manifold, path)
+        recorder.close()
+        _progress(f"wrote {args.rrd}")
+    if args.png:
+        from .io.render import render_path
+
+        _progress(f"wrote {render_path(manifold, path, args.png, force=args.force)}")
+    print(json.dumps(path.to_dict(), indent=1) if args.json else path.report())
+    return 0 if path.reached else 1
+
+
 def view_command(path: str, *, web: bool, port: int = 9090, grpc_port: int = 9876) -> list[str]:
     """The ``rerun`` command that opens ``path``; with ``web``, a web viewer on 127.0.0.1:``port``
     fed by a recording server on 127.0.0.1:``grpc_port``."""
@@ -325,7 +380,8 @@ def cmd_symbolic(args) -> int:
     return 0
 
 
-COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate, "animate": cmd_animate, "view": cmd_view, "render": cmd_render}
+COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate,
+            "animate": cmd_animate, "steer": cmd_steer, "view": cmd_view, "render": cmd_render}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

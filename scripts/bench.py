@@ -14,7 +14,10 @@ installed, the Shadow hand):
   canonical form and the solution-space decomposition (scene loading and settling excluded);
 - ratio = graspkit_s / floor_s. Times are the minimum over ``--repeat`` runs;
 - grasps_per_s: ``graspkit batch`` throughput on ``--batch`` small perturbations of the
-  reference (contacts re-detected for each), over all local cores.
+  reference (contacts re-detected for each), over all local cores;
+- replay_springs_s, replay_statics_s: one validation replay of the first reference-input
+  direction at amplitude 1e-2, by spring-mode simulation (settled to its tolerance) and by
+  Newton on the equilibrium manifold (to a relative residual of 1e-12), set-up excluded.
 """
 
 from __future__ import annotations
@@ -31,11 +34,14 @@ import numpy as np
 import scipy.linalg
 
 from graspkit import assemble_fgm, canonical_form, decompose
-from graspkit.batch import run_batch
 from graspkit.algebra.canonical import split_columns
+from graspkit.batch import run_batch
+from graspkit.model.grasp_model import GraspModel
 from graspkit.scene.extraction import Kinematics, extract
 from graspkit.scene.grasp import load_grasp
-from graspkit.model.grasp_model import GraspModel
+from graspkit.sim.manifold import Manifold, solve_equilibrium
+from graspkit.sim.springs import SpringReplay
+from graspkit.sim.validation import unit_cases
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {
@@ -98,6 +104,15 @@ def analysis(grasp, repeat: int) -> float:
     return best(run, repeat)
 
 
+def replays(grasp, repeat: int) -> tuple[float, float]:
+    """(spring-mode replay, statics replay) of the first unit case at amplitude 1e-2 [s]."""
+    _, dw, dref = unit_cases(grasp)[0]
+    springs, manifold = SpringReplay(grasp), Manifold(grasp)
+    t_springs = best(lambda: springs.run(dw=1e-2 * dw, dref=1e-2 * dref), min(repeat, 3))
+    t_statics = best(lambda: solve_equilibrium(manifold, w=1e-2 * dw, reference=1e-2 * dref), repeat)
+    return t_springs, t_statics
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
@@ -115,6 +130,8 @@ def main() -> int:
         sz = grasp.model.sizes
         results[name] = {"floor_s": f, "graspkit_s": g, "ratio": g / f, "joints": sz["q"], "contacts": len(grasp.contacts),
                          "fc": sz["fc"], "fgm": list(assemble_fgm(grasp.model).shape)}
+        t_springs, t_statics = replays(grasp, args.repeat)
+        results[name].update(replay_springs_s=t_springs, replay_statics_s=t_statics)
         rate = None
         if args.batch:
             rng = np.random.default_rng(0)
@@ -126,6 +143,7 @@ def main() -> int:
         if not args.json:
             print(f"{name:28s} floor {f * 1e3:8.3f} ms   graspkit {g * 1e3:8.3f} ms   ratio {g / f:6.2f}   "
                   + (f"batch {rate:7.1f} grasps/s   " if rate else "")
+                  + f"replay springs {t_springs * 1e3:7.1f} ms, statics {t_statics * 1e3:6.2f} ms   "
                   + f"({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {results[name]['fgm']})")
     if args.json:
         print(json.dumps({"cases": results}, indent=1))

@@ -10,6 +10,7 @@
 - validate --mode statics converges with order 2 on every bundled model.
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from test_models import SPECS, needs
 
 from graspkit import assemble_fgm, load_grasp
 from graspkit.errors import InputError
+from graspkit.scene.spec import load_spec
 from graspkit.sim.manifold import EquilibriumError, Manifold, solve_equilibrium
 from graspkit.sim.springs import SpringReplay
 from graspkit.sim.validation import unit_cases, validate
@@ -64,6 +66,30 @@ def test_the_manifolds_jacobian_at_the_reference_is_the_fgm(path):
             r, c = fgm.rows.indices([row]), fgm.cols.indices([col])
             diff = np.abs(jac[np.ix_(r, c)] - fgm.matrix[np.ix_(r, c)]).max()
             assert diff <= 1e-7 * scale, f"{path.name}: block ({row}, {col}) differs by {diff:.2e} (FGM scale {scale:.3g})"
+
+
+@pytest.mark.parametrize("conventions", [("coincident", "world"), ("material", "object"), ("coincident", "object")])
+def test_the_jacobian_is_the_fgm_in_the_other_conventions(conventions):
+    """SoftGrasp's conventions: J at the hand point coincident with the object's, w in the object
+    frame (U_g = 0); planar (the seed hand) and spatial (the tripod)."""
+    for name in ("seed_power_grasp_synergy.toml", "tripod_hand.toml"):
+        spec = load_spec(ROOT / "models" / name)
+        spec = dataclasses.replace(spec, conventions=dataclasses.replace(
+            spec.conventions, jacobian=conventions[0], wrench=conventions[1]))
+        grasp = load_grasp(spec, progress=lambda s: None)
+        manifold = Manifold(grasp)
+        fgm = assemble_fgm(grasp.model)
+        assert manifold.reference_residual() < 1e-12
+        diff = np.abs(central_jacobian(manifold) - fgm.matrix).max()
+        assert diff <= 1e-7 * np.abs(fgm.matrix).max(), f"{name} {conventions}: {diff:.2e}"
+
+
+def test_newton_can_refuse_an_equilibrium_outside_the_friction_cones():
+    grasp = grasp_of(ROOT / "models" / "seed_power_grasp.toml")
+    manifold, cones = Manifold(grasp), grasp.friction_cones()
+    solve_equilibrium(manifold, w=[1.0, 0, 0], cones=cones)  # inside
+    with pytest.raises(EquilibriumError, match=r"contact 3 (slips|detaches) .friction margin -"):
+        solve_equilibrium(manifold, w=[3.0, 0, 0], cones=cones)
 
 
 def _groups(values: dict, names) -> tuple[list[str], list[str]]:

@@ -6,7 +6,7 @@ from .._lazy import exporter
 _EXPORTS = {
     "load_matrix_file": "matrixfile", "save_matrix_file": "matrixfile",
     "Recorder": "recording", "ValidationRecording": "recording", "record_subspace": "recording",
-    "render_grasp": "render",
+    "record_path": "recording", "render_grasp": "render", "render_path": "render",
 }
 __all__ = list(_EXPORTS)
 __getattr__ = exporter(__name__, _EXPORTS)

@@ -122,6 +122,10 @@ class Recorder:
     def set_time(self, t: float) -> None:
         self.rec.set_time("sim_time", duration=self.time_offset + float(t))
 
+    def set_step(self, k: int) -> None:
+        """The ``step`` timeline: point k of a steered path."""
+        self.rec.set_time("step", sequence=int(k))
+
     def log_bodies(self, d: mujoco.MjData) -> None:
         for b in self._bodies:
             self.rec.log(f"world/{self._names[b]}", self.rr.Transform3D(translation=d.xpos[b], quaternion=_xyzw(d.xquat[b])))
@@ -257,3 +261,26 @@ def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) ->
             points, forces = replay.forces.world_forces(replay.fc0 + s * alpha * v["fc"])
             recorder.log_contacts("pattern", points, forces, SIMULATED)
             recorder.scalar(f"pattern/{subspace.name}/amplitude", s * alpha)
+
+
+def record_path(recorder: Recorder, manifold, path) -> None:
+    """A steered path (:func:`graspkit.sim.steering.steer`) on the ``step`` timeline: the hand and
+    object at every point, the contact forces as arrows, and per contact its friction margin."""
+    m, d = manifold.model, manifold.data
+    force = float(np.max(np.abs(manifold.fc0))) if np.any(manifold.fc0) else 1.0
+    recorder.configure(extent=float(m.stat.extent), force=force)
+    recorder.log_scene(m)
+    recorder.set_step(0)
+    recorder.text(f"steering: {path.goal}; {'reached' if path.reached else 'not reached'}"
+                  + (f"; stopped: {path.stopped}" if path.stopped else ""))
+    for k, p in enumerate(path.points):
+        recorder.set_step(k)
+        manifold.place(p.values["q"], p.values["u"])
+        recorder.log_bodies(d)
+        points, forces = manifold.forces.world_forces(manifold.fc0 + p.values["fc"])
+        recorder.log_contacts("steered", points, forces, SIMULATED)
+        recorder.scalar("path/s", p.s)
+        recorder.scalar("path/residual", p.residual)
+        for i, margin in enumerate(p.margins):
+            if np.isfinite(margin):
+                recorder.scalar(f"margins/contact{i}", margin)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import GraspkitError
 
-__all__ = ["render_grasp"]
+__all__ = ["render_grasp", "render_path"]
 
 
 def _arrow(scene, a, b, width, rgba, kind=mujoco.mjtGeom.mjGEOM_ARROW) -> None:
@@ -82,3 +82,86 @@ def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720
 
     Image.fromarray(image).save(path)
     return path
+
+
+def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int = 480, height: int = 400,
+                force: bool = False) -> Path:
+    """A filmstrip PNG of a steered path (:func:`graspkit.sim.steering.steer`): the hand and the
+    object at ``frames`` points evenly spread along it, each contact's force as an arrow that
+    ends on its contact point (orange; red where the contact is within 1% of its cone), the
+    camera fixed on all of them, and the path fraction s under each frame."""
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise GraspkitError(f"{out}: pictures are written as .png")
+    if out.exists() and not force:
+        raise GraspkitError(f"{out} exists; refusing to overwrite it (pass --force)")
+    if frames < 1 or width < 16 or height < 16:
+        raise GraspkitError(f"frames, width and height must be at least 1, 16 and 16; got {frames}, {width}, {height}")
+    import copy
+
+    from PIL import Image, ImageDraw, ImageFont
+
+    m = copy.deepcopy(manifold.model)
+    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
+    m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+    d = mujoco.MjData(m)
+    picks = sorted({round(k * (len(path.points) - 1) / max(frames - 1, 1)) for k in range(frames)})
+    fmax = max(float(np.max(np.abs(manifold.fc0 + p.values["fc"]))) for p in path.points) or 1.0
+    states, cloud = [], []
+    for k in picks:
+        point = path.points[k]
+        d.qpos[:] = manifold.qpos_ref
+        d.qpos[manifold.hand_qpos] += point.values["q"]
+        d.qpos[manifold.chain_qpos] += point.values["u"]
+        mujoco.mj_forward(m, d)
+        contact_points, forces = _world_forces(manifold, d, manifold.fc0 + point.values["fc"])
+        states.append((point, d.qpos.copy(), contact_points, forces))
+        cloud.append(np.vstack([contact_points, d.xpos[1:]]))
+    cloud = np.vstack(cloud)
+    span = max(float(np.max(np.ptp(cloud, axis=0))), 1e-3)
+    scale = 0.25 * span / fmax
+    cloud = np.vstack([cloud] + [c - scale * f for _, _, c, f in states])
+    try:
+        renderer = mujoco.Renderer(m, height=height, width=width)
+    except Exception as exc:  # no GL context: say what to set
+        raise GraspkitError(f"offscreen rendering is unavailable ({str(exc).strip()}); MuJoCo needs MUJOCO_GL=egl "
+                            "(or osmesa) set before it is imported") from None
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
+    view = float(np.max(np.ptp(cloud, axis=0)))
+    if manifold.grasp.spec.planar:
+        cam.azimuth, cam.elevation, cam.distance = 90.0, -90.0, 1.6 * view
+    else:
+        cam.azimuth, cam.elevation, cam.distance = 135.0, -25.0, 2.6 * view
+    strip = Image.new("RGB", (width * len(states), height + 28), "white")
+    draw = ImageDraw.Draw(strip)
+    try:
+        font = ImageFont.load_default(size=18)
+    except TypeError:  # Pillow < 10.1: the bitmap font
+        font = ImageFont.load_default()
+    for i, (point, qpos, contact_points, forces) in enumerate(states):
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
+        renderer.update_scene(d, camera=cam)
+        for c, F, margin in zip(contact_points, forces, point.margins):
+            fn = np.linalg.norm(F)
+            rgba = (0.9, 0.1, 0.1, 1) if margin < 0.01 * max(fn, 1e-12) else (1, 0.55, 0, 1)
+            _arrow(renderer.scene, c - scale * F, c, 0.01 * span, rgba)
+        strip.paste(Image.fromarray(renderer.render()), (i * width, 0))
+        draw.text((i * width + 8, height + 4), f"s = {point.s:.3g}", fill="black", font=font)
+    renderer.close()
+    strip.save(out)
+    return out
+
+
+def _world_forces(manifold, d, fc) -> tuple[np.ndarray, np.ndarray]:
+    """(points, forces) of each contact in world coordinates for the data ``d``."""
+    points, forces, start = [], [], 0
+    for c in manifold.grasp.material:
+        Ro = d.xmat[c.object_body].reshape(3, 3)
+        Rc = Ro @ manifold.forces.R_ref[c.object_body].T @ c.frame
+        points.append(d.xpos[c.object_body] + Ro @ c.r_object)
+        forces.append(Rc @ (c.B.T @ np.asarray(fc)[start : start + c.size])[:3])
+        start += c.size
+    return np.array(points), np.array(forces)

@@ -77,6 +77,8 @@ class ContactInfo:
     model: str
     preload: tuple[float, ...]
     distance: float
+    #: (sliding, torsional [m]) friction coefficients (graspkit.model.friction)
+    friction: tuple[float, float] = (1.0, 0.005)
 
     def to_dict(self) -> dict:
         return {
@@ -91,4 +93,5 @@ class ContactInfo:
             "model": self.model,
             "preload": list(self.preload),
             "distance": self.distance,
+            "friction": list(self.friction),
         }

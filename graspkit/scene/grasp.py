@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import InputError, SceneError, SpecError
 from ..model.actuation import SOFT_SYNERGY, actuation
+from ..model.friction import FrictionCones
 from ..model.grasp_model import GraspModel
 from ..model.synergy import SynergyMap
 from .contact_models import ContactInfo, contact_frame
@@ -65,6 +66,14 @@ class Grasp:
     def inputs(self) -> tuple[str, str]:
         """The spec's input choice for this grasp's actuation chain."""
         return self.spec.inputs.resolve(self.model.actuation)
+
+    def friction_cones(self) -> FrictionCones:
+        """The contacts' friction cones (:mod:`graspkit.model.friction`), in fc order."""
+        normals = [np.asarray(c.frame) @ np.asarray(c.normal) for c in self.contacts]  # frame rows: axes
+        return FrictionCones(tuple(mc.B for mc in self.material), np.array(normals),
+                             np.array([c.friction[0] for c in self.contacts]),
+                             np.array([c.friction[1] for c in self.contacts]),
+                             np.array([c.model == "complete" for c in self.contacts]))
 
     def matrices(self) -> dict[str, np.ndarray]:
         return {n: np.asarray(v) for n, v in self.model.parameters().items()}
@@ -155,11 +164,22 @@ def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] 
             model=name,
             preload=tuple(float(x) for x in f),
             distance=c.distance,
+            friction=_friction(spec, m, c),
         )
         for i, (c, frame, name, f) in enumerate(zip(scene.contacts, frames, models, fc_blocks))
     )
     return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene,
                  tuple(material), synergy)
+
+
+def _friction(spec: GraspSpec, m, c) -> tuple[float, float]:
+    """(sliding, torsional) friction of a detected contact: the spec's, else the larger of the two
+    geoms' (MuJoCo's default mixing)."""
+    mjcf = np.maximum(m.geom_friction[c.hand_geom], m.geom_friction[c.object_geom])
+    given = spec.contacts.friction
+    if given is None:
+        return float(mjcf[0]), float(mjcf[1])
+    return given[0], given[1] if given[1] is not None else float(mjcf[1])
 
 
 def _actuation(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, notes: list) -> tuple[dict, SynergyMap | None]:

@@ -21,6 +21,8 @@ field is validated with a message that names it and its valid values. The format
     frames = "contact"           # "contact" (normal into the object) | "world"
     margin = 1e-4                # detection margin [m]: touching geoms count
     order = ["link_a", "link_b"] # fc order by hand body or geom (default: MuJoCo's order)
+    friction = 1.0               # sliding friction, or [sliding, torsional [m]] (default: the
+                                 # MJCF's geom friction, the larger of the pair as MuJoCo does)
 
     [preload]                    # fc at the reference, by the hand on the object
     source = "measured"          # "measured" (mj_contactForce) | "given" | "zero"
@@ -120,6 +122,8 @@ class ContactSpec:
     frames: str = "contact"
     margin: float = 1e-4
     order: tuple[str, ...] | None = None
+    #: (sliding, torsional [m]) friction of every contact; None: MuJoCo's geom friction
+    friction: tuple[float, float | None] | None = None
 
 
 @dataclass(frozen=True)
@@ -265,6 +269,18 @@ class _Table:
         return value if isinstance(value, (int, float)) else array
 
 
+def _friction(t: _Table) -> tuple[float, float | None] | None:
+    value = t.get("friction")
+    if value is None:
+        return None
+    values = [value] if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+    if (not isinstance(values, list) or not 1 <= len(values) <= 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > 0 for v in values)):
+        raise SpecError(f"{t.name('friction')} is {value!r}; expected a positive sliding friction coefficient, or "
+                        "[sliding, torsional] (the torsional one in meters)")
+    return float(values[0]), (float(values[1]) if len(values) == 2 else None)
+
+
 def load_spec(path: str | Path) -> GraspSpec:
     """Read and validate a grasp spec TOML file."""
     path = Path(path)
@@ -303,7 +319,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     if source == "keyframe" and reference.keyframe is None:
         raise SpecError(f"{t.name('keyframe')} is missing; reference.source = 'keyframe' needs a keyframe name")
 
-    t = _Table(path, "contacts", doc.get("contacts", {}), ("model", "models", "frames", "margin", "order"))
+    t = _Table(path, "contacts", doc.get("contacts", {}), ("model", "models", "frames", "margin", "order", "friction"))
     valid_models = PLANAR_MODELS if planar else tuple(m for m in CONTACT_MODELS if m not in PLANAR_MODELS)
     kind = "planar" if planar else "spatial (planar = false)"
     if t.get("model", valid_models[0]) not in valid_models:
@@ -325,6 +341,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         frames=t.choice("frames", "contact", FRAMES),
         margin=t.number("margin", 1e-4),
         order=t.strings("order"),
+        friction=_friction(t),
     )
 
     t = _Table(path, "preload", doc.get("preload", {}), ("source", "values"))

@@ -1,6 +1,6 @@
-"""Simulation: takes a :class:`~graspkit.scene.Grasp` and replays inputs in MuJoCo, in spring
-mode (the paper's model, springs between material points) or contacts mode (MuJoCo's own
-contacts), and gives the settled deviations and their comparison with eq. (18) (validation)."""
+"""Simulation: takes a :class:`~graspkit.scene.Grasp`; gives replays of inputs in MuJoCo (spring
+mode, contacts mode) and exact statics on the equilibrium manifold (eq. 27: Newton, steering),
+and their comparison with eq. (18) (validation)."""
 
 from .._lazy import exporter
 
@@ -8,6 +8,9 @@ _EXPORTS = {
     "SpringReplay": "springs", "ContactReplay": "contacts", "Replay": "settle", "Settle": "settle",
     "validate": "validation", "Validation": "validation", "Case": "validation", "unit_cases": "validation",
     "input_cases": "validation", "subspace_cases": "validation", "DEFAULT_AMPLITUDES": "validation",
+    "Manifold": "manifold", "Equilibrium": "manifold", "solve_equilibrium": "manifold", "StaticReplay": "statics",
+    "steer": "steering", "SteeredPath": "steering", "ObjectMotion": "steering", "FrictionMargin": "steering",
+    "ForcePattern": "steering", "LoadPath": "steering",
 }
 __all__ = list(_EXPORTS)
 __getattr__ = exporter(__name__, _EXPORTS)

@@ -212,6 +212,21 @@ class Manifold:
             e[k] = x[k]
         return out
 
+    def input_jacobian(self, x: np.ndarray, dw, dr) -> np.ndarray:
+        """dF/d(dw, dr) (r_Phi, #w + #ref) at x, by central differences (step 1e-6 of each
+        input's own scale: F is affine in dw, and in dr unless dr moves a curved synergy)."""
+        inputs = np.concatenate([np.asarray(dw, float), np.asarray(dr, float)])
+        nw = self.w0.size
+        out = np.empty((self.fgm.matrix.shape[0], inputs.size))
+        for k in range(inputs.size):
+            h = 1e-6 * max(1.0, abs(inputs[k]))
+            e = inputs.copy()
+            e[k] += h
+            plus = self.residual(x, e[:nw], e[nw:])
+            e[k] -= 2 * h
+            out[:, k] = (plus - self.residual(x, e[:nw], e[nw:])) / (2 * h)
+        return out
+
     def predict(self, dw, dr) -> np.ndarray:
         """The first-order point: eq. (18) for the inputs, as a dependent vector x."""
         response = self.canonical.response({"w": np.asarray(dw, float), self.reference: np.asarray(dr, float)})
@@ -247,29 +262,37 @@ def _vector(value, n: int, name: str) -> np.ndarray:
 
 
 def solve_equilibrium(grasp: Grasp | Manifold, *, w=None, reference=None, guess=None, tol: float = 1e-12,
-                      max_iter: int = 40, budget: float = 60.0) -> Equilibrium:
+                      max_iter: int = 40, budget: float = 60.0, jacobian: np.ndarray | None = None,
+                      cones=None) -> Equilibrium:
     """The point of the equilibrium manifold (eq. 27) for the inputs dw = ``w`` and dr =
     ``reference`` (the chain's reference input, dsigma_r for the soft synergy), both deviations
     from the reference (default zero); ``grasp`` is a Grasp or its :class:`Manifold`.
 
     Newton's method with a backtracking line search on max|F|, starting from ``guess`` (a
-    dependent vector, default the first-order point of eq. 18). Its Jacobian is the reference's
-    Phi_d* until a step reduces the residual by less than a factor 4, then dF/dx re-evaluated at
-    the current point (:meth:`Manifold.jacobian`). Converges to a relative residual below ``tol``
+    dependent vector, default the first-order point of eq. 18). Its Jacobian is ``jacobian``
+    (dF/dx near the guess, e.g. from a path's last point) or else the reference's Phi_d*, until
+    a step reduces the residual by less than a factor 4; then dF/dx is re-evaluated at the
+    current point (:meth:`Manifold.jacobian`). Converges to a relative residual below ``tol``
     or raises :class:`EquilibriumError` naming why (no convergence in ``max_iter`` iterations,
-    a singular Jacobian, the wall-clock ``budget`` [s] spent)."""
+    a singular Jacobian, the wall-clock ``budget`` [s] spent; with ``cones``, a
+    :class:`~graspkit.model.friction.FrictionCones`, a contact force outside its cone there)."""
     mf = grasp if isinstance(grasp, Manifold) else Manifold(grasp)
     dw = np.zeros_like(mf.w0) if w is None else _vector(w, mf.w0.size, "dw")
     dr = np.zeros(mf.nref) if reference is None else _vector(reference, mf.nref, f"d{mf.reference}")
     x = mf.predict(dw, dr) if guess is None else _vector(guess, mf.dependent.total, "guess")
     start = _time.perf_counter()
     scale = mf.scale(dw, dr)
-    lu, jacobians = mf.reference_factor, 0
+    lu, jacobians = (mf.reference_factor if jacobian is None else _factor(jacobian)), 0
     f = mf.residual(x, dw, dr)
     norm = float(np.max(np.abs(f)))
     for it in range(max_iter + 1):
         if norm <= tol * scale:
             values = mf.fgm.cols.split(mf.full(x, dw, dr))
+            outside = None if cones is None else cones.violation(mf.fc0 + values["fc"])
+            if outside is not None:
+                margin = cones.margins(mf.fc0 + values["fc"])[outside[0]]
+                raise EquilibriumError(f"at this equilibrium contact {outside[0]} {outside[1]} (friction margin "
+                                       f"{margin:.3g} N): the grasp does not hold these inputs")
             return Equilibrium(values, norm / scale, it, jacobians, 1.0 / lu[2] if lu[2] > 0 else np.inf,
                                _time.perf_counter() - start)
         if it == max_iter:
