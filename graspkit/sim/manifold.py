@@ -101,8 +101,7 @@ class Manifold:
         self.object_frame = grasp.spec.conventions.wrench == "object"
         self.G0 = gm.G
         rows = [e for e in fgm.rows.names if e not in CORE]
-        self._act_rows = fgm.rows.indices(rows)
-        self._A = fgm.matrix[self._act_rows]
+        self._A = fgm.matrix[fgm.rows.indices(rows)]
         self._act_layout = fgm.rows.sub(rows)
         synergy = grasp.synergy
         self.synergy = synergy if synergy is not None and not synergy.is_constant else None
