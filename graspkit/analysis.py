@@ -19,6 +19,7 @@ from .algebra.gerome import gerome_b
 from .algebra.linalg import DEFAULT_RTOL
 from .errors import InputError
 from .model.grasp_model import GraspModel
+from .quality.summary import GraspQuality, assess
 
 __all__ = ["Analysis", "analyze", "METHODS"]
 
@@ -37,6 +38,8 @@ class Analysis:
     response: dict[str, np.ndarray] | None = None
     source: str | None = None
     extra: dict = field(default_factory=dict)
+    #: quality indices, ellipsoids, grasp wrench space and classification (graspkit.quality)
+    quality: GraspQuality | None = None
 
     # --- JSON ------------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -74,6 +77,9 @@ class Analysis:
         }
         doc["grasp_compliance"] = _rows(cf.grasp_compliance) if cf.inputs[0] == "w" else None
         doc["properties"] = {name: _rows(value) for name, value in _properties(cf).items()}
+        if self.quality is not None:
+            doc["quality"] = self.quality.to_dict()
+            doc["classification"] = self.quality.classification.to_dict()
         if self.response is not None:
             doc["input"] = {k: v.tolist() for k, v in self.given.items()}
             doc["response"] = {k: v.tolist() for k, v in self.response.items()}
@@ -111,6 +117,8 @@ class Analysis:
             rank = int(np.linalg.matrix_rank(value, tol=zero)) if value.size else 0
             add(f"  {name.replace('_', ' ')} {value.shape[0]}x{value.shape[1]}, rank {rank} (tolerance {zero:.1e}):")
             add(_indent(_fmt(value)))
+        if self.quality is not None:
+            out.extend(self.quality.report_lines())
         if self.response is not None:
             given = ", ".join(f"d{k} = {_fmt(v)}" for k, v in self.given.items()) or "zero"
             add(f"response (eq. 18) to {given}:")
@@ -159,6 +167,9 @@ def analyze(
     method: str = "lu",
     source: str | None = None,
     extra: dict | None = None,
+    quality: bool = False,
+    cones=None,
+    length: float | None = None,
 ) -> Analysis:
     """Run FGM, canonical form (``method`` "lu" or "gerome-b") and decomposition on ``model``.
 
@@ -166,7 +177,10 @@ def analyze(
     ``values`` maps input names (``w``/``u`` and the reference or the actuation force, e.g.
     ``sigma_r``/``eta``, with or without a leading ``d``) to vectors; when given, the response
     of eq. (18) is computed and an input choice that includes them is used (e.g. ``du`` makes u
-    an input). A missing input is zero.
+    an input). A missing input is zero. With ``quality`` the result carries the quality measures
+    (:func:`graspkit.quality.assess`); ``cones`` (the contacts'
+    :class:`~graspkit.model.friction.FrictionCones`) and ``length`` (the torque scale [m]) feed
+    their grasp wrench space.
     """
     if method not in METHODS:
         raise InputError(f"method {method!r} is unknown; expected one of {', '.join(METHODS)}")
@@ -204,4 +218,5 @@ def analyze(
                 raise InputError(f"d{name} has non-finite entries; expected finite values")
             vectors[name] = v
         response = cf.response(vectors)
-    return Analysis(model, fgm, cf, dec, vectors, response, source, dict(extra or {}))
+    measures = assess(model, cf, dec, cones=cones, length=length) if quality else None
+    return Analysis(model, fgm, cf, dec, vectors, response, source, dict(extra or {}), measures)

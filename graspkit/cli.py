@@ -9,6 +9,8 @@
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
     graspkit steer SPEC.toml (--target-u ..|--target-margin M|--target-fc ..|--load K|--target-w ..)
                              [--steps N] [--budget S] [--json] [--rrd FILE] [--png FILE] [--force]
+    graspkit optimize FILE [--mu M] [--fmin F] [--fmax F] [--dw ..] [--method socp|barrier] [--json]
+                           [--rrd FILE] [--png FILE] [--force] [--names graspkit|syngrasp]
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
     graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
@@ -29,6 +31,9 @@ from collections.abc import Sequence
 
 from . import __version__
 from .algebra.linalg import DEFAULT_RTOL
+from .commands import cmd_optimize, cmd_steer
+from .commands import progress as _progress
+from .commands import refuse_existing as _refuse_existing
 from .errors import GraspkitError, InputError
 
 VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "--dsigma", "--dref", "--amplitudes",
@@ -136,6 +141,23 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--png", metavar="FILE", help="write a filmstrip picture of the path")
     st.add_argument("--force", action="store_true", help="overwrite the recording or picture if it exists")
 
+    op = sub.add_parser("optimize", help="the reference input whose internal forces keep the contacts furthest inside "
+                        "their friction cones", description="Contact-force optimization over the controllable internal "
+                        "forces: fc = fc0 - W_f dw - R_f y, y the chain's reference input (graspkit.quality.optimization).")
+    op.add_argument("file", metavar="FILE", help="grasp spec (.toml) or matrix file (.npz, .mat)")
+    op.add_argument("--mu", type=float, help="friction coefficient of every contact (default: a spec's MJCF; required "
+                    "for a matrix file)")
+    op.add_argument("--fmin", type=float, default=0.0, help="smallest normal force [N] (default 0)")
+    op.add_argument("--fmax", type=float, help="largest normal force [N] (default 10 x the largest preload component)")
+    op.add_argument("--dw", type=_vector, metavar="a,b,..", help="external wrench variation to hold")
+    op.add_argument("--method", choices=("socp", "barrier"), default="socp",
+                    help="socp: maximize the smallest friction margin (exact); barrier: SynGrasp's SGVcost")
+    op.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
+    op.add_argument("--rrd", metavar="FILE", help="write a Rerun recording: friction cones, forces before and after")
+    op.add_argument("--png", metavar="FILE", help="write a picture: friction cones, forces before and after")
+    op.add_argument("--force", action="store_true", help="overwrite the recording or picture if it exists")
+    op.add_argument("--names", choices=("graspkit", "syngrasp"), default="graspkit", help="array names of a matrix file")
+
     vw = sub.add_parser("view", help="open a recording in the Rerun viewer")
     vw.add_argument("rrd", metavar="FILE.rrd")
     vw.add_argument("--web", action="store_true", help="serve a web viewer on 127.0.0.1 instead of a native window")
@@ -182,18 +204,6 @@ def _join_negative_vectors(argv: Sequence[str]) -> list[str]:
     return out
 
 
-def _progress(message: str) -> None:
-    print(f"graspkit: {message}", file=sys.stderr)
-
-
-def _refuse_existing(path, force: bool) -> None:
-    """Before any slow work: a file the user has is never overwritten without --force."""
-    from pathlib import Path
-
-    if path and Path(path).exists() and not force:
-        raise InputError(f"{path} exists; refusing to overwrite it (pass --force)")
-
-
 def cmd_analyze(args) -> int:
     from .analysis import analyze
 
@@ -205,7 +215,8 @@ def cmd_analyze(args) -> int:
         grasp = load_grasp(args.file, progress=_progress)
         given = values or dict(grasp.spec.inputs.values)
         inputs = grasp.inputs
-        result = analyze(grasp.model, inputs=inputs, values=given, extra=grasp.extra(matrices=args.matrices), **options)
+        result = analyze(grasp.model, inputs=inputs, values=given, extra=grasp.extra(matrices=args.matrices),
+                         quality=True, cones=grasp.friction_cones(), **options)
     else:
         from .io.matrixfile import load_matrix_file
 
@@ -213,7 +224,7 @@ def cmd_analyze(args) -> int:
             raise InputError("--matrices is for specs (.toml); a matrix file already holds the matrices")
         model = load_matrix_file(args.file, names=args.names,
                                  warn=lambda m: print(f"graspkit: warning: {m}", file=sys.stderr))
-        result = analyze(model, values=values, **options)
+        result = analyze(model, values=values, quality=True, **options)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.report())
     return 0
 
@@ -224,7 +235,7 @@ def cmd_extract(args) -> int:
 
     _refuse_existing(args.output, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
-    path = save_matrix_file(args.output, grasp.model, force=args.force)
+    path = save_matrix_file(args.output, grasp.model, force=args.force, extra={"normals": grasp.friction_cones().normals})
     print(f"graspkit: wrote {path} ({len(grasp.contacts)} contacts, {len(grasp.joints)} joints)", file=sys.stderr)
     return 0
 
@@ -279,36 +290,6 @@ def cmd_animate(args) -> int:
     recorder.close()
     _progress(f"wrote {args.rrd}: {sub.dim} basis vector(s) of {args.subspace}")
     return 0
-
-
-def cmd_steer(args) -> int:
-    from .scene.grasp import load_grasp
-    from .sim.manifold import Manifold
-    from .sim.steering import goal_of, steer
-
-    _refuse_existing(args.rrd, args.force)
-    _refuse_existing(args.png, args.force)
-    if args.steps < 1 or not args.budget > 0:
-        raise InputError(f"--steps must be a positive whole number and --budget a positive time; got {args.steps}, "
-                         f"{args.budget}")
-    grasp = load_grasp(args.spec, progress=_progress)
-    manifold = Manifold(grasp)
-    goal = goal_of(manifold, target_u=args.target_u, target_margin=args.target_margin, target_fc=args.target_fc,
-                   load=args.load, target_w=args.target_w)
-    path = steer(manifold, goal, steps=args.steps, budget=args.budget, progress=_progress)
-    if args.rrd:
-        from .io.recording import Recorder, record_path
-
-        recorder = Recorder(args.rrd, force=args.force)
-        record_path(recorder, manifold, path)
-        recorder.close()
-        _progress(f"wrote {args.rrd}")
-    if args.png:
-        from .io.render import render_path
-
-        _progress(f"wrote {render_path(manifold, path, args.png, force=args.force)}")
-    print(json.dumps(path.to_dict(), indent=1) if args.json else path.report())
-    return 0 if path.reached else 1
 
 
 def view_command(path: str, *, web: bool, port: int = 9090, grpc_port: int = 9876) -> list[str]:
@@ -381,7 +362,7 @@ def cmd_symbolic(args) -> int:
 
 
 COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate,
-            "animate": cmd_animate, "steer": cmd_steer, "view": cmd_view, "render": cmd_render}
+            "animate": cmd_animate, "steer": cmd_steer, "optimize": cmd_optimize, "view": cmd_view, "render": cmd_render}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

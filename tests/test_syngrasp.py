@@ -13,10 +13,10 @@ import json
 import numpy as np
 import pytest
 import scipy.io
-
-from graspkit.cli import main
 from randomhands import spd
 from spatial import random_spatial_hand
+
+from graspkit.cli import main
 
 
 def sg_quasistatic(G, J, S, Ks, Kq, Kz, Kjq, Kju, Ksz, dzr):
@@ -61,3 +61,42 @@ def test_syngrasp_names_are_checked(tmp_path, capsys):
     assert main(["analyze", str(path), "--names", "syngrasp"]) == 2
     err = capsys.readouterr().err
     assert "missing array(s) Ks, Kq, Kz" in err and "syngrasp names" in err
+
+
+def _struct_case(tmp_path, rng):
+    hand = random_spatial_hand(rng, fingers=3, joints=3, sizes=(3,))
+    t = hand.terms()
+    nq, nl = t["J"].shape[1], t["J"].shape[0]
+    mats = {"G": t["G"], "J": t["J"], "S": rng.normal(size=(nq, 2)), "Ks": spd(rng, nl, 100.0),
+            "Kq": spd(rng, nq, 5.0), "Kz": spd(rng, 2, 2.0)}
+    flat = tmp_path / "flat.mat"
+    scipy.io.savemat(flat, mats)
+    structs = tmp_path / "structs.mat"  # what `save grasp.mat hand object` writes, other fields included
+    scipy.io.savemat(structs, {"hand": {"J": mats["J"], "S": mats["S"], "Kq": mats["Kq"], "Kz": mats["Kz"],
+                                        "type": "Paradigmatic", "F": np.arange(3.0)},
+                               "object": {"G": mats["G"], "Kc": mats["Ks"], "type": "sph", "normals": np.eye(3)}})
+    return flat, structs
+
+
+def test_syngrasp_structs_read_as_their_flat_arrays(tmp_path, capsys):
+    flat, structs = _struct_case(tmp_path, np.random.default_rng(7))
+    docs = []
+    for path in (flat, structs):
+        assert main(["analyze", str(path), "--names", "syngrasp", "--json", "--dsigma-r", "1,0.5"]) == 0
+        docs.append(json.loads(capsys.readouterr().out))
+    for key in ("fc", "u", "q", "sigma"):
+        np.testing.assert_allclose(docs[0]["response"][key], docs[1]["response"][key], rtol=1e-12, atol=1e-15)
+    nc = len(docs[1]["response"]["fc"]) // 3
+    assert docs[1]["contact_sizes"] == [3] * nc and docs[0]["quality"] == docs[1]["quality"]
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    ({"hand": {"J": "not numbers"}}, "hand.J is not a numeric array"),
+    ({"object": {"G": np.ones((6, 3)), "Kc": 1.0}, "G": np.ones((6, 3))}, "object.G and G both give G"),
+    ({"hand": {"J": np.ones((3, 2))}, "notes": np.array(["text"], dtype=object)}, "'notes' is not a numeric array"),
+])
+def test_bad_syngrasp_structs_are_refused(tmp_path, capsys, content, message):
+    path = tmp_path / "bad.mat"
+    scipy.io.savemat(path, content)
+    assert main(["analyze", str(path), "--names", "syngrasp"]) == 2
+    assert message in capsys.readouterr().err

@@ -42,8 +42,34 @@ _REQUIRED_BY = ("Kq", "Ks", "R", "Kt")
 NAME_SETS = {
     "graspkit": {n: n for n in REQUIRED + OPTIONAL},
     "syngrasp": {"G": "G", "J": "J", "S": "S", "Ks": "Kc", "Kq": "Kq", "Kz": "Ks", "Kjq": "Qj", "Kju": "Uj",
-                 "Ksz": "Sigma", "contact_sizes": "contact_sizes"},
+                 "Ksz": "Sigma", "contact_sizes": "contact_sizes",
+                 # SynGrasp's structs, saved as they are (save grasp.mat hand object): object.Kc is set by
+                 # SGcontactStiffness (SGquasistatic only renames it Ks)
+                 "object.G": "G", "object.Kc": "Kc", "hand.J": "J", "hand.S": "S", "hand.Kq": "Kq", "hand.Kz": "Ks",
+                 "hand.Kjq": "Qj", "hand.Kju": "Uj", "hand.Ksz": "Sigma"},
 }
+#: SynGrasp's struct fields read from a .mat (every other field of its hand and object is ignored)
+STRUCT_FIELDS = {"hand": ("J", "S", "Kq", "Kz", "Kjq", "Kju", "Ksz"), "object": ("G", "Kc", "normals")}
+
+
+#: arrays a matrix file may hold beside the model: each contact's normal (into the object) in the
+#: coordinates of its fc components, (n, 3) or SynGrasp's (3, n)
+CONTACT_ARRAYS = ("normals",)
+
+
+def contact_normals(path: str | Path, n: int) -> np.ndarray | None:
+    """The ``normals`` array of a matrix file as (n, 3) unit rows, or None when it has none."""
+    raw = read_arrays(path)
+    key = "normals" if "normals" in raw else "object.normals" if "object.normals" in raw else None
+    if key is None:
+        return None
+    a = np.asarray(raw[key], dtype=float)
+    if a.shape == (3, n) and a.shape != (n, 3):
+        a = a.T
+    if a.shape != (n, 3) or not np.all(np.isfinite(a)) or np.any(np.linalg.norm(a, axis=1) == 0):
+        raise MatrixFileError(f"{path}: array 'normals' must hold {n} finite non-zero 3-vectors, one per contact "
+                              f"((n, 3) or (3, n)); got shape {a.shape}")
+    return a / np.linalg.norm(a, axis=1, keepdims=True)
 
 
 def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
@@ -73,9 +99,27 @@ def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
     for key, value in data.items():
         if key.startswith("__"):
             continue
+        if key in STRUCT_FIELDS and isinstance(value, np.ndarray) and value.dtype.names:
+            out.update(_struct_fields(path, key, value))
+            continue
         if not isinstance(value, np.ndarray) or value.dtype.kind not in ("biufU" if key == "actuation" else "biuf"):
             raise MatrixFileError(f"{path}: variable {key!r} is not a numeric array (MATLAB class {type(value).__name__})")
         out[key] = value
+    return out
+
+
+def _struct_fields(path: Path, name: str, value: np.ndarray) -> dict[str, np.ndarray]:
+    """SynGrasp's numeric fields of a ``hand`` or ``object`` struct, as ``name.field``."""
+    if value.size != 1:
+        raise MatrixFileError(f"{path}: variable {name!r} is a struct array of {value.size}; expected one struct")
+    out = {}
+    for field in STRUCT_FIELDS[name]:
+        if field not in value.dtype.names:
+            continue
+        item = value[field].ravel()[0]
+        if not isinstance(item, np.ndarray) or item.dtype.kind not in "biuf":
+            raise MatrixFileError(f"{path}: {name}.{field} is not a numeric array (MATLAB class {type(item).__name__})")
+        out[f"{name}.{field}"] = item
     return out
 
 
@@ -107,8 +151,14 @@ def load_matrix_file(path: str | Path, *, names: str = "graspkit", warn=None) ->
         raise MatrixFileError(f"names {names!r} is unknown; expected one of {', '.join(NAME_SETS)}")
     mapping = NAME_SETS[names]
     raw = read_arrays(path)
-    inverse = {ours: theirs for theirs, ours in mapping.items()}
-    arrays = {mapping[k]: v for k, v in raw.items() if k in mapping}
+    inverse = {ours: theirs for theirs, ours in mapping.items() if "." not in theirs}
+    arrays = {}
+    for key, value in raw.items():
+        if key in mapping:
+            if mapping[key] in arrays:
+                given = [k for k in raw if mapping.get(k) == mapping[key]]
+                raise MatrixFileError(f"{path}: {' and '.join(given)} both give {mapping[key]}; keep one")
+            arrays[mapping[key]] = value
     chain = "soft_synergy"
     if "actuation" in arrays:
         value = arrays.pop("actuation")
@@ -128,7 +178,7 @@ def load_matrix_file(path: str | Path, *, names: str = "graspkit", warn=None) ->
             f"{act.describe()} holds {', '.join(inverse.get(n, n) for n in required)} and optionally {', '.join(optional)} "
             f"(found: {', '.join(sorted(raw)) or 'none'})"
         )
-    ignored = sorted(set(raw) - set(mapping))
+    ignored = sorted(set(raw) - set(mapping) - set(CONTACT_ARRAYS) - {"object.normals"})
     if ignored and warn is not None:
         warn(f"{path}: ignored array(s) {', '.join(ignored)} (known {names} names: {', '.join(mapping)})")
     kwargs: dict = {"actuation": act}
@@ -141,6 +191,9 @@ def load_matrix_file(path: str | Path, *, names: str = "graspkit", warn=None) ->
         elif name == "contact_sizes":
             value = [int(v) for v in np.asarray(value).ravel()]
         kwargs[name] = value
+    G = np.asarray(kwargs["G"])
+    if names == "syngrasp" and "contact_sizes" not in kwargs and G.ndim == 2 and G.shape[0] == 6 and G.shape[1] % 3 == 0:
+        kwargs["contact_sizes"] = [3] * (G.shape[1] // 3)  # SynGrasp's hard-finger contacts
     try:
         return GraspModel(**kwargs)
     except InputError as exc:

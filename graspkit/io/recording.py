@@ -284,3 +284,63 @@ def record_path(recorder: Recorder, manifold, path) -> None:
         for i, margin in enumerate(p.margins):
             if np.isfinite(margin):
                 recorder.scalar(f"margins/contact{i}", margin)
+
+
+BEFORE, AFTER, CONE = (255, 150, 40, 255), (40, 200, 90, 255), (200, 200, 210, 90)
+
+
+def contact_geometry(grasp, cones, fc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points (n, 3), world normals (n, 3) into the object, world forces (n, 3)) of ``fc`` at the
+    reference (each contact's frame rows are its axes in the world)."""
+    points, normals, forces, start = [], [], [], 0
+    for info, B, n in zip(grasp.contacts, cones.B, cones.normals):
+        axes = np.asarray(info.frame)  # rows: the frame's axes in world coordinates
+        f = (B.T @ np.asarray(fc)[start : start + B.shape[0]])[:3]
+        start += B.shape[0]
+        points.append(info.point)
+        normals.append(axes.T @ n)
+        forces.append(axes.T @ f)
+    return np.array(points), np.array(normals), np.array(forces)
+
+
+def cone_mesh(apex, axis, mu: float, height: float, sides: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, triangles) of a friction cone: apex at ``apex``, opening along ``axis`` with
+    half-angle atan(mu), ``height`` long."""
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    u = np.cross(axis, [1.0, 0, 0] if abs(axis[0]) < 0.9 else [0, 1.0, 0])
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    a = 2 * np.pi * np.arange(sides) / sides
+    ring = apex + height * axis + height * mu * (np.cos(a)[:, None] * u + np.sin(a)[:, None] * v)
+    vertices = np.vstack([apex, ring])
+    triangles = np.array([[0, 1 + i, 1 + (i + 1) % sides] for i in range(sides)], dtype=np.uint32)
+    return vertices, triangles
+
+
+def record_forces(recorder: Recorder, grasp, cones, result) -> None:
+    """A contact-force optimization (:func:`graspkit.quality.optimization.optimize_forces`): the
+    scene at the reference, every friction cone as a mesh opening outward from its contact (a
+    force inside it points into the object from inside the cone), and the contact forces before
+    (orange) and after (green) as arrows ending on their contacts."""
+    m, d = grasp.scene.model, mujoco.MjData(grasp.scene.model)
+    d.qpos[:] = grasp.scene.qpos_ref
+    mujoco.mj_kinematics(m, d)
+    extent = float(m.stat.extent)
+    fmax = max(float(np.abs(result.fc).max()), float(np.abs(result.fc_before).max()), 1e-12)
+    recorder.configure(extent=extent, force=fmax)
+    recorder.log_scene(m)
+    recorder.log_bodies(d)
+    scale = recorder.arrow_scale
+    points, normals, before = contact_geometry(grasp, cones, result.fc_before)
+    _, _, after = contact_geometry(grasp, cones, result.fc)
+    for i, (p, n, mu) in enumerate(zip(points, normals, cones.mu)):
+        vertices, triangles = cone_mesh(p, -n, float(mu), 0.2 * extent)
+        recorder.rec.log(f"cones/contact{i}", recorder.rr.Mesh3D(vertex_positions=vertices.astype(np.float32),
+                                                                 triangle_indices=triangles, albedo_factor=CONE))
+    for name, forces, color in (("before", before, BEFORE), ("after", after, AFTER)):
+        recorder.rec.log(f"forces/{name}", recorder.rr.Arrows3D(origins=points - scale * forces, vectors=scale * forces,
+                                                                colors=[color] * len(points)))
+    for i, (a, b) in enumerate(zip(result.margins_before, result.margins)):
+        recorder.text(f"contact {i}: friction margin {a:.4g} N before, {b:.4g} N after")
+    recorder.text(("feasible" if result.feasible else f"NOT FEASIBLE: {result.note}")
+                  + f"; optimal reference input {np.round(result.y, 6).tolist()}")

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import GraspkitError
 
-__all__ = ["render_grasp", "render_path"]
+__all__ = ["render_grasp", "render_path", "render_forces"]
 
 
 def _arrow(scene, a, b, width, rgba, kind=mujoco.mjtGeom.mjGEOM_ARROW) -> None:
@@ -165,3 +165,65 @@ def _world_forces(manifold, d, fc) -> tuple[np.ndarray, np.ndarray]:
         forces.append(Rc @ (c.B.T @ np.asarray(fc)[start : start + c.size])[:3])
         start += c.size
     return np.array(points), np.array(forces)
+
+
+def render_forces(grasp, cones, result, out: str | Path, *, width: int = 960, height: int = 720, force: bool = False,
+                  edges: int = 8) -> Path:
+    """A PNG of a contact-force optimization: each friction cone's edges (grey) opening outward
+    from its contact, the contact forces before (orange) and after (green) ending on it, the
+    hand and object drawn see-through."""
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise GraspkitError(f"{out}: pictures are written as .png")
+    if out.exists() and not force:
+        raise GraspkitError(f"{out} exists; refusing to overwrite it (pass --force)")
+    import copy
+
+    from PIL import Image
+
+    from .recording import cone_mesh, contact_geometry
+
+    m = copy.deepcopy(grasp.scene.model)
+    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
+    m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+    m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.35)  # see-through: the arrows run through the fingertips
+    d = mujoco.MjData(m)
+    d.qpos[:] = grasp.scene.qpos_ref
+    mujoco.mj_forward(m, d)
+    points, normals, before = contact_geometry(grasp, cones, result.fc_before)
+    _, _, after = contact_geometry(grasp, cones, result.fc)
+    # framed on the contacts and the object: the forces are what the picture is for
+    obj = grasp.material[0].object_body
+    span = max(float(np.max(np.ptp(np.vstack([points, d.xpos[obj]]), axis=0))), 1e-3)
+    fmax = max(float(np.linalg.norm(after, axis=1).max()), float(np.linalg.norm(before, axis=1).max()), 1e-12)
+    scale, height_cone = 1.0 * span / fmax, 0.25 * span
+    tails = np.vstack([points - scale * before, points - scale * after, points - height_cone * normals])
+    try:
+        renderer = mujoco.Renderer(m, height=height, width=width)
+    except Exception as exc:  # no GL context: say what to set
+        raise GraspkitError(f"offscreen rendering is unavailable ({str(exc).strip()}); MuJoCo needs MUJOCO_GL=egl "
+                            "(or osmesa) set before it is imported") from None
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cloud = np.vstack([points, d.xpos[obj][None], tails])
+    cam.lookat[:] = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
+    view = float(np.max(np.ptp(cloud, axis=0)))
+    if grasp.spec.planar:
+        cam.azimuth, cam.elevation, cam.distance = 90.0, -90.0, 1.6 * view
+    else:
+        cam.azimuth, cam.elevation, cam.distance = 135.0, -15.0, 2.0 * view
+    renderer.update_scene(d, camera=cam)
+    for p, n, mu in zip(points, normals, cones.mu):
+        if grasp.spec.planar:  # the cone's two edges in the plane
+            t = np.cross([0.0, 0.0, 1.0], n)
+            ends = [p + height_cone * (-n + s * mu * t) / np.sqrt(1 + mu**2) for s in (1.0, -1.0)]
+        else:
+            ends = cone_mesh(p, -n, float(mu), height_cone / np.sqrt(1 + mu**2), sides=edges)[0][1:]
+        for v in ends:
+            _arrow(renderer.scene, p, p + 0.5 * (v - p), 0.004 * span, (0.8, 0.8, 0.85, 1), mujoco.mjtGeom.mjGEOM_LINE)
+    for forces, rgba in ((before, (1, 0.55, 0, 1)), (after, (0.1, 0.8, 0.3, 1))):
+        for p, F in zip(points, forces):
+            _arrow(renderer.scene, p - scale * F, p, 0.02 * span, rgba)
+    Image.fromarray(renderer.render()).save(out)
+    renderer.close()
+    return out

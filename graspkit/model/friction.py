@@ -8,7 +8,7 @@ the normal m_n = n_i . m (soft fingers). The cone is MuJoCo's elliptic one,
     sqrt(|f_t|^2 / mu^2 + m_n^2 / mu_t^2) <= f_n,
 
 with mu the sliding friction coefficient and mu_t the torsional one [m] (a moment about the
-normal of up to mu_t f_n). The *friction margin* of a contact is
+normal of up to mu_t f_n); a coefficient of 0 is frictionless in its directions. The *friction margin* of a contact is
 
     margin_i = f_n - sqrt(|f_t|^2 / mu^2 + m_n^2 / mu_t^2)     [N]
 
@@ -24,7 +24,13 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["FrictionCones"]
+__all__ = ["FrictionCones", "cones_for"]
+
+
+def _ratio(force: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """|force| / mu, with a frictionless direction (mu = 0) allowing no force at all."""
+    safe = np.where(mu > 0, mu, 1.0)
+    return np.where(mu > 0, np.abs(force) / safe, np.where(np.abs(force) > 0, np.inf, 0.0))
 
 
 @dataclass(frozen=True)
@@ -40,8 +46,9 @@ class FrictionCones:
     welded: np.ndarray
 
     def __post_init__(self):
-        if np.any(~np.isfinite(self.mu)) or np.any(self.mu <= 0):
-            raise InputError(f"friction coefficients must be positive numbers; got {np.round(self.mu, 6).tolist()}")
+        if np.any(~np.isfinite(self.mu)) or np.any(self.mu < 0) or np.any(~np.isfinite(self.mu_t)) or np.any(self.mu_t < 0):
+            raise InputError("friction coefficients must be finite and not negative; got sliding "
+                             f"{np.round(self.mu, 6).tolist()}, torsional {np.round(self.mu_t, 6).tolist()}")
 
     @property
     def sizes(self) -> list[int]:
@@ -64,8 +71,7 @@ class FrictionCones:
     def margins(self, fc) -> np.ndarray:
         """The friction margin of every contact [N] (see the module doc), shape (n,)."""
         fn, ft, mn = self.parts(fc)
-        tangential = np.sqrt((ft / self.mu) ** 2 + np.where(self.mu_t > 0, mn / np.where(self.mu_t > 0, self.mu_t, 1), 0) ** 2)
-        return np.where(self.welded, np.inf, fn - tangential)
+        return np.where(self.welded, np.inf, fn - np.hypot(_ratio(ft, self.mu), _ratio(mn, self.mu_t)))
 
     def violation(self, fc) -> tuple[int, str] | None:
         """(contact, "detaches" or "slips") of the worst contact outside its cone, or None."""
@@ -75,3 +81,23 @@ class FrictionCones:
             return None
         i = int(np.argmin(margins))
         return i, "detaches" if fn[i] <= 0 else "slips"
+
+
+#: contact components by c_i, for models without scene data (graspkit's frames: normal first)
+_COMPONENTS = {(6, 3): (0, 1, 2), (6, 4): (0, 1, 2, 3), (6, 6): (0, 1, 2, 3, 4, 5), (3, 2): (0, 1), (3, 3): (0, 1, 5)}
+
+
+def cones_for(w_size: int, contact_sizes, mu: float, mu_t: float = 0.0) -> FrictionCones:
+    """Cones for a grasp model known only by its matrices: every contact frame normal first
+    (graspkit's and SynGrasp's convention), the contact model from c_i and #w (3 hard finger,
+    4 soft finger, 6 complete; planar 2 hard, 3 soft finger), one friction coefficient for all."""
+    Bs = []
+    for c in contact_sizes:
+        rows = _COMPONENTS.get((w_size, int(c)))
+        if rows is None:
+            raise InputError(f"a contact with {c} components has no contact model for #w = {w_size}; expected "
+                             f"{', '.join(str(k[1]) for k in _COMPONENTS if k[0] == w_size)}")
+        Bs.append(np.eye(6)[list(rows)])
+    n = len(Bs)
+    return FrictionCones(tuple(Bs), np.tile([1.0, 0.0, 0.0], (n, 1)), np.full(n, float(mu)), np.full(n, float(mu_t)),
+                         np.array([B.shape[0] == 6 for B in Bs]))

@@ -1,0 +1,132 @@
+"""The bodies of the heavier ``graspkit`` commands (steer, optimize), and the helpers every
+command shares: a thin face over :mod:`graspkit.sim.steering` and :mod:`graspkit.quality`."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+
+from .errors import InputError
+
+__all__ = ["progress", "refuse_existing", "cmd_steer", "cmd_optimize", "optimum_report"]
+
+
+def progress(message: str) -> None:
+    print(f"graspkit: {message}", file=sys.stderr)
+
+
+def refuse_existing(path, force: bool) -> None:
+    """Before any slow work: a file the user has is never overwritten without --force."""
+    from pathlib import Path
+
+    if path and Path(path).exists() and not force:
+        raise InputError(f"{path} exists; refusing to overwrite it (pass --force)")
+
+
+def cmd_steer(args) -> int:
+    from .scene.grasp import load_grasp
+    from .sim.manifold import Manifold
+    from .sim.steering import goal_of, steer
+
+    refuse_existing(args.rrd, args.force)
+    refuse_existing(args.png, args.force)
+    if args.steps < 1 or not args.budget > 0:
+        raise InputError(f"--steps must be a positive whole number and --budget a positive time; got {args.steps}, "
+                         f"{args.budget}")
+    grasp = load_grasp(args.spec, progress=progress)
+    manifold = Manifold(grasp)
+    goal = goal_of(manifold, target_u=args.target_u, target_margin=args.target_margin, target_fc=args.target_fc,
+                   load=args.load, target_w=args.target_w)
+    path = steer(manifold, goal, steps=args.steps, budget=args.budget, progress=progress)
+    if args.rrd:
+        from .io.recording import Recorder, record_path
+
+        recorder = Recorder(args.rrd, force=args.force)
+        record_path(recorder, manifold, path)
+        recorder.close()
+        progress(f"wrote {args.rrd}")
+    if args.png:
+        from .io.render import render_path
+
+        progress(f"wrote {render_path(manifold, path, args.png, force=args.force)}")
+    print(json.dumps(path.to_dict(), indent=1) if args.json else path.report())
+    return 0 if path.reached else 1
+
+
+def cmd_optimize(args) -> int:
+    import numpy as np
+
+    from .algebra.canonical import canonical_form
+    from .algebra.fgm import assemble_fgm
+    from .model.friction import cones_for
+    from .quality.optimization import optimize_forces
+
+    for out in (args.rrd, args.png):
+        refuse_existing(out, args.force)
+    grasp = None
+    if args.file.endswith(".toml"):
+        from .scene.grasp import load_grasp
+
+        grasp = load_grasp(args.file, progress=progress)
+        model, fc0 = grasp.model, grasp.fc
+        cones = grasp.friction_cones()
+        if args.mu is not None:
+            cones = dataclasses.replace(cones, mu=np.full(cones.mu.size, args.mu))
+    else:
+        from .io.matrixfile import contact_normals, load_matrix_file
+
+        if args.rrd or args.png:
+            raise InputError("--rrd and --png draw the scene: they need a spec (.toml), not a matrix file")
+        if args.mu is None:
+            raise InputError(f"{args.file}: a matrix file has no friction coefficients; give --mu")
+        model = load_matrix_file(args.file, names=args.names, warn=progress)
+        fc0 = np.zeros(model.sizes["fc"])  # a matrix file keeps no preload
+        cones = cones_for(model.sizes["w"], model.contact_sizes, args.mu)
+        normals = contact_normals(args.file, model.n_contacts)
+        if normals is None:
+            progress(f"{args.file}: no array 'normals'; each contact's normal is taken as its first component")
+        else:
+            cones = dataclasses.replace(cones, normals=normals)
+    cf = canonical_form(assemble_fgm(model))
+    dw = np.zeros(model.sizes["w"]) if args.dw is None else np.asarray(args.dw, float)
+    if dw.size != model.sizes["w"]:
+        raise InputError(f"--dw has {dw.size} entries; expected #w = {model.sizes['w']}")
+    base = fc0 - cf.W["fc"] @ dw
+    scale = max(float(np.abs(fc0).max()) if fc0.size else 0.0, float(np.abs(dw).max()), 0.0) or 1.0
+    fmax = args.fmax if args.fmax is not None else 10.0 * scale
+    result = optimize_forces(base, -cf.R["fc"], cones, fmin=args.fmin, fmax=fmax, method=args.method)
+    reference = model.actuation.reference
+    if grasp is not None and args.rrd:
+        from .io.recording import Recorder, record_forces
+
+        recorder = Recorder(args.rrd, force=args.force)
+        record_forces(recorder, grasp, cones, result)
+        recorder.close()
+        progress(f"wrote {args.rrd}")
+    if grasp is not None and args.png:
+        from .io.render import render_forces
+
+        progress(f"wrote {render_forces(grasp, cones, result, args.png, force=args.force)}")
+    if args.json:
+        print(json.dumps(dict(result.to_dict(), reference_input=reference), indent=1))
+    else:
+        print(optimum_report(result, reference, dw))
+    return 0 if result.feasible else 1
+
+
+def optimum_report(result, reference: str, dw) -> str:
+    import numpy as np
+
+    lines = [f"contact-force optimization ({result.method}) over d{reference}, dw = {np.round(dw, 6).tolist()}, "
+             f"normal forces in [{result.fmin:g}, {result.fmax:g}] N",
+             f"  d{reference} = {np.array2string(result.y, precision=6)}",
+             "  contact  margin before  margin after  normal force [N]"]
+    for i, (a, b, n) in enumerate(zip(result.margins_before, result.margins, result.normal_forces)):
+        lines.append(f"  {i:7d}  {a:13.6g}  {b:12.6g}  {n:16.6g}")
+    lines.append("  feasible: every contact inside its cone" if result.feasible else f"  NOT FEASIBLE: {result.note}")
+    if result.kkt_residual is not None:
+        lines.append(f"  KKT residual {result.kkt_residual:.1e}")
+    if result.cost is not None:
+        lines.append(f"  SGVcost {result.cost:.6g}")
+    return "\n".join(lines)
