@@ -30,31 +30,53 @@ def _arrow(scene, a, b, width, rgba, kind=mujoco.mjtGeom.mjGEOM_ARROW) -> None:
     scene.ngeom += 1
 
 
-def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720, force: bool = False) -> Path:
-    """Render ``grasp`` (a :class:`~graspkit.scene.grasp.Grasp`) to a PNG at ``path``."""
+def _output(path: str | Path, force: bool) -> Path:
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise GraspkitError(f"{path}: pictures are written as .png")
     if path.exists() and not force:
         raise GraspkitError(f"{path} exists; refusing to overwrite it (pass --force)")
+    return path
+
+
+def _offscreen(model: mujoco.MjModel, width: int, height: int) -> tuple[mujoco.MjModel, mujoco.Renderer]:
+    """A copy of ``model`` whose offscreen buffer fits the picture, and its renderer."""
     import copy
 
-    scene = grasp.scene
-    m = copy.deepcopy(scene.model)
+    m = copy.deepcopy(model)
     m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
-    d = mujoco.MjData(m)
-    d.qpos[:] = scene.qpos_ref
-    mujoco.mj_forward(m, d)
     try:
-        renderer = mujoco.Renderer(m, height=height, width=width)
+        return m, mujoco.Renderer(m, height=height, width=width)
     except Exception as exc:  # no GL context: say what to set
         raise GraspkitError(
             f"offscreen rendering is unavailable ({str(exc).strip()}); MuJoCo needs MUJOCO_GL=egl (or osmesa) "
             "set before it is imported"
         ) from None
+
+
+def _camera(cloud: np.ndarray, planar: bool, *, distance: float = 2.6) -> mujoco.MjvCamera:
+    """A free camera on the box of the points ``cloud``: a top view of the XY plane for planar
+    problems, else from above at an angle, ``distance`` times the box's size away."""
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
+    view = max(float(np.max(np.ptp(cloud, axis=0))), 1e-3)
+    if planar:
+        cam.azimuth, cam.elevation, cam.distance = 90.0, -90.0, 1.6 * view
+    else:
+        cam.azimuth, cam.elevation, cam.distance = 135.0, -25.0, distance * view
+    return cam
+
+
+def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720, force: bool = False) -> Path:
+    """Render ``grasp`` (a :class:`~graspkit.scene.grasp.Grasp`) to a PNG at ``path``."""
+    path = _output(path, force)
+    scene = grasp.scene
+    m, renderer = _offscreen(scene.model, width, height)
+    d = mujoco.MjData(m)
+    d.qpos[:] = scene.qpos_ref
+    mujoco.mj_forward(m, d)
     points = np.array([c.point for c in grasp.contacts])
     moving = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0]
     cloud = np.vstack([points, d.xpos[1:], d.geom_xpos[moving]])
@@ -63,12 +85,7 @@ def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720
     scale = 0.25 * span / fmax
     forces = [c.frame @ (c.B.T @ np.asarray(info.preload))[:3] for c, info in zip(grasp.material, grasp.contacts)]
     cloud = np.vstack([cloud, points - scale * np.array(forces)])  # the arrow tails stay in view
-    cam.lookat[:] = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
-    view = float(np.max(np.ptp(cloud, axis=0)))
-    if grasp.spec.planar:  # a top view of the XY plane
-        cam.azimuth, cam.elevation, cam.distance = 90.0, -90.0, 1.6 * max(view, 1e-3)
-    else:
-        cam.azimuth, cam.elevation, cam.distance = 135.0, -25.0, 2.6 * max(view, 1e-3)
+    cam = _camera(cloud, grasp.spec.planar)
     renderer.update_scene(d, camera=cam)
     axis = 0.12 * span
     width_ = 0.01 * span
@@ -90,20 +107,12 @@ def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int 
     object at ``frames`` points evenly spread along it, each contact's force as an arrow that
     ends on its contact point (orange; red where the contact is within 1% of its cone), the
     camera fixed on all of them, and the path fraction s under each frame."""
-    out = Path(out)
-    if out.suffix.lower() != ".png":
-        raise GraspkitError(f"{out}: pictures are written as .png")
-    if out.exists() and not force:
-        raise GraspkitError(f"{out} exists; refusing to overwrite it (pass --force)")
+    out = _output(out, force)
     if frames < 1 or width < 16 or height < 16:
         raise GraspkitError(f"frames, width and height must be at least 1, 16 and 16; got {frames}, {width}, {height}")
-    import copy
-
     from PIL import Image, ImageDraw, ImageFont
 
-    m = copy.deepcopy(manifold.model)
-    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
-    m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+    m, renderer = _offscreen(manifold.model, width, height)
     d = mujoco.MjData(m)
     picks = sorted({round(k * (len(path.points) - 1) / max(frames - 1, 1)) for k in range(frames)})
     fmax = max(float(np.max(np.abs(manifold.fc0 + p.values["fc"]))) for p in path.points) or 1.0
@@ -121,19 +130,7 @@ def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int 
     span = max(float(np.max(np.ptp(cloud, axis=0))), 1e-3)
     scale = 0.25 * span / fmax
     cloud = np.vstack([cloud] + [c - scale * f for _, _, c, f in states])
-    try:
-        renderer = mujoco.Renderer(m, height=height, width=width)
-    except Exception as exc:  # no GL context: say what to set
-        raise GraspkitError(f"offscreen rendering is unavailable ({str(exc).strip()}); MuJoCo needs MUJOCO_GL=egl "
-                            "(or osmesa) set before it is imported") from None
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
-    view = float(np.max(np.ptp(cloud, axis=0)))
-    if manifold.grasp.spec.planar:
-        cam.azimuth, cam.elevation, cam.distance = 90.0, -90.0, 1.6 * view
-    else:
-        cam.azimuth, cam.elevation, cam.distance = 135.0, -25.0, 2.6 * view
+    cam = _camera(cloud, manifold.grasp.spec.planar)
     strip = Image.new("RGB", (width * len(states), height + 28), "white")
     draw = ImageDraw.Draw(strip)
     try:
@@ -172,20 +169,12 @@ def render_forces(grasp, cones, result, out: str | Path, *, width: int = 960, he
     """A PNG of a contact-force optimization: each friction cone's edges (grey) opening outward
     from its contact, the contact forces before (orange) and after (green) ending on it, the
     hand and object drawn see-through."""
-    out = Path(out)
-    if out.suffix.lower() != ".png":
-        raise GraspkitError(f"{out}: pictures are written as .png")
-    if out.exists() and not force:
-        raise GraspkitError(f"{out} exists; refusing to overwrite it (pass --force)")
-    import copy
-
+    out = _output(out, force)
     from PIL import Image
 
     from .recording import cone_mesh, contact_geometry
 
-    m = copy.deepcopy(grasp.scene.model)
-    m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
-    m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+    m, renderer = _offscreen(grasp.scene.model, width, height)
     m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.35)  # see-through: the arrows run through the fingertips
     d = mujoco.MjData(m)
     d.qpos[:] = grasp.scene.qpos_ref
@@ -198,20 +187,7 @@ def render_forces(grasp, cones, result, out: str | Path, *, width: int = 960, he
     fmax = max(float(np.linalg.norm(after, axis=1).max()), float(np.linalg.norm(before, axis=1).max()), 1e-12)
     scale, height_cone = 1.0 * span / fmax, 0.25 * span
     tails = np.vstack([points - scale * before, points - scale * after, points - height_cone * normals])
-    try:
-        renderer = mujoco.Renderer(m, height=height, width=width)
-    except Exception as exc:  # no GL context: say what to set
-        raise GraspkitError(f"offscreen rendering is unavailable ({str(exc).strip()}); MuJoCo needs MUJOCO_GL=egl "
-                            "(or osmesa) set before it is imported") from None
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cloud = np.vstack([points, d.xpos[obj][None], tails])
-    cam.lookat[:] = 0.5 * (cloud.min(axis=0) + cloud.max(axis=0))
-    view = float(np.max(np.ptp(cloud, axis=0)))
-    if grasp.spec.planar:
-        cam.azimuth, cam.elevation, cam.distance = 90.0, -90.0, 1.6 * view
-    else:
-        cam.azimuth, cam.elevation, cam.distance = 135.0, -15.0, 2.0 * view
+    cam = _camera(np.vstack([points, d.xpos[obj][None], tails]), grasp.spec.planar, distance=2.0)
     renderer.update_scene(d, camera=cam)
     for p, n, mu in zip(points, normals, cones.mu):
         if grasp.spec.planar:  # the cone's two edges in the plane
