@@ -34,7 +34,10 @@ def read_configs(path: str | Path) -> np.ndarray:
         with np.load(path, allow_pickle=False) as data:
             if "qpos" not in data.files:
                 raise MatrixFileError(f"{path}: no array 'qpos' (found: {', '.join(data.files) or 'none'})")
-            qpos = np.asarray(data["qpos"], dtype=float)
+            raw = data["qpos"]
+            if raw.dtype.kind not in "biuf":
+                raise MatrixFileError(f"{path}: qpos has dtype {raw.dtype}; expected real numbers (N x nq)")
+            qpos = np.asarray(raw, dtype=float)
     except (ValueError, OSError) as exc:
         raise MatrixFileError(f"{path}: not a readable .npz archive ({exc})") from None
     if qpos.ndim != 2 or qpos.shape[0] == 0:

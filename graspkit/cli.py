@@ -43,13 +43,19 @@ ACTUATION_INPUTS = ("dsigma_r", "deta", "dq_r", "dtau", "dsigma")
 
 
 def _vector(text: str) -> list[float]:
+    """Numbers separated by commas and/or spaces ("1,0,-0.5", "1 0 -0.5", "1, 0"); an empty entry
+    ("1,,0") is refused rather than dropped."""
+    import re
+
+    entries = [e.strip() for e in re.split(r"\s*,\s*|\s+", text.strip())] if text.strip() else []
+    if not entries or any(e == "" for e in entries):
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas or spaces like 1,0,-0.5; got {text!r}"
+                                         + (" (an empty entry)" if entries else ""))
     try:
-        values = [float(x) for x in text.replace(" ", "").split(",") if x != ""]
+        values = [float(e) for e in entries]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers like 1,0,-0.5; got {text!r}") from None
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one number")
-    return values
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas or spaces like 1,0,-0.5; got {text!r}") from None
+    return values  # non-finite values are refused where the input is named
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -271,6 +277,11 @@ def cmd_validate(args) -> int:
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.report())
     if not result.all_settled:
         _progress("error: some replays did not settle (see 'settled' above)")
+        return 1
+    wrong = result.disagreements()
+    if wrong:
+        _progress(f"error: the prediction disagrees with the replay: {'; '.join(wrong[:3])}"
+                  + (f" (and {len(wrong) - 3} more)" if len(wrong) > 3 else ""))
         return 1
     return 0
 

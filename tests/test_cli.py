@@ -140,7 +140,7 @@ def test_unknown_suffix_and_unparsable_vector(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["analyze", str(path), "--dw", "a,b"])
     assert info.value.code == 2
-    assert "comma-separated numbers" in capsys.readouterr().err
+    assert "numbers separated by commas or spaces" in capsys.readouterr().err
 
 
 def test_save_and_load_round_trip_refuses_overwrite(tmp_path):

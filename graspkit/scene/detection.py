@@ -16,6 +16,8 @@ from .mjcf import subtree as _subtree
 __all__ = ["DetectedContact", "detect_contacts", "normal_stiffness", "pair_wrench"]
 
 _OBJ = mujoco.mjtObj
+#: the detection margin graspkit accepts, as a fraction of the model's extent
+MAX_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,12 @@ def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedCon
     moved = set()
     for j in hand:
         moved |= _subtree(m, m.jnt_bodyid[j])
+    extent = float(m.stat.extent)
+    if spec.contacts.margin > MAX_MARGIN * extent:
+        raise SceneError(
+            f"{spec.path}: contacts.margin {spec.contacts.margin:g} is large against the scene (extent {extent:.3g}): geoms "
+            f"that far apart would count as touching; expected at most {MAX_MARGIN:g} x the extent "
+            f"({MAX_MARGIN * extent:.3g})")
     margin = m.geom_margin.copy()
     m.geom_margin[:] = np.maximum(margin, spec.contacts.margin)
     try:

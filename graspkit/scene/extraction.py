@@ -21,7 +21,8 @@ re-detected). Inside the differences only J^T fc and G fc are needed: they are t
 forces of fc applied at the material points, sum_i jac_i^T [F_i; M_i], computed for all contacts
 at once from the ``mj_jac`` of each contact's two points (:class:`_Batch`). With ``error_estimate`` the differences are repeated at h/2; the result is the
 Richardson extrapolation (4 D(h/2) - D(h)) / 3 and the reported error max |D(h/2) - D(h)| / 3,
-the estimated error of the plain difference at h/2 and a bound for the extrapolated value.
+the estimated error of the plain difference at h/2 and a bound for the extrapolated value, never
+less than the rounding error of the differences (8 eps |J^T fc, G fc| / (h/2)).
 Default steps: h = 1e-3 with the error estimate (the extrapolation is O(h^4)), 1e-5 without.
 With ``wrench="object"`` w is expressed in the object-attached frame and U_g = 0.
 """
@@ -227,6 +228,7 @@ def extract(
     J, Gt = jacobians(kin, contacts, point=point)
 
     batch = _Batch(kin, contacts, fc)
+    magnitude = [0.0]  # the largest generalized force differenced: the rounding floor of the estimate
 
     def terms(scale: float):
         Qj = np.zeros((nq, nq))
@@ -240,6 +242,7 @@ def extract(
                 e[k] = sign * h
                 kin.move(dphi=e)
                 vals.append(batch.generalized(kin, point))
+                magnitude[0] = max(magnitude[0], *(float(np.max(np.abs(v))) if v.size else 0.0 for v in vals[-1]))
             e[k] = 0.0
             dtau = (vals[0][0] - vals[1][0]) / (2 * h)
             dw = (vals[0][1] - vals[1][1]) / (2 * h)
@@ -256,8 +259,11 @@ def extract(
     if error_estimate:
         fine = terms(0.5)
         result = tuple((4 * f - c) / 3 for f, c in zip(fine, coarse))
+        # never below rounding: a difference of equal values is no evidence of exactness
+        floor = 8 * np.finfo(float).eps * magnitude[0] / (0.5 * float(np.min(steps))) if steps.size else 0.0
         error = {
-            n: float(np.max(np.abs(f - c))) / 3 if f.size else 0.0 for n, f, c in zip(("Qj", "Uj", "Ug"), fine, coarse)
+            n: max(float(np.max(np.abs(f - c))) / 3, floor) if f.size else 0.0
+            for n, f, c in zip(("Qj", "Uj", "Ug"), fine, coarse)
         }
     kin.move()
     Qj, Uj, Ug = result

@@ -103,6 +103,7 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     other_joints = [j for j in range(m.njnt) if m.jnt_bodyid[j] not in obj_tree]
     joint_names = [_name(m, _OBJ.mjOBJ_JOINT, j, "joint") for j in range(m.njnt)]
     hand = _hand_joints(spec, m, other_joints, joint_names)
+    _check_object_is_free(spec, m, obj, obj_tree, obj_joints, hand)
 
     d = mujoco.MjData(m)
     notes: list[str] = []
@@ -133,6 +134,41 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     scene = Scene(spec, m, d, am, ad, obj, hand_new, tuple(chain), qpos, contacts, notes, mjspec)
     scene.reset()
     return scene
+
+
+def _check_object_is_free(spec, m, obj, obj_tree, obj_joints, hand) -> None:
+    """The model has the object held by its contacts alone: refuse a scene that also ties it to
+    the world or the hand (an active equality on it, or a hand link as its parent body)."""
+    moved = set()
+    for j in hand:
+        moved |= _subtree(m, m.jnt_bodyid[j])
+    parent = int(m.body_parentid[obj])
+    if parent in moved:
+        raise SceneError(
+            f"{spec.path}: object {spec.object!r} is a child body of hand link {_name(m, _OBJ.mjOBJ_BODY, parent, 'body')!r}, "
+            "so it moves with the hand; graspkit models an object held by its contacts alone: make it a child of the "
+            "world (with a free joint)")
+    eq = mujoco.mjtEq
+    for e in range(m.neq):
+        if not m.eq_active0[e]:
+            continue
+        kind = int(m.eq_type[e])
+        if kind in (int(eq.mjEQ_CONNECT), int(eq.mjEQ_WELD)):
+            if int(m.eq_objtype[e]) == int(_OBJ.mjOBJ_SITE):
+                bodies = {int(m.site_bodyid[m.eq_obj1id[e]]), int(m.site_bodyid[m.eq_obj2id[e]])}
+            else:
+                bodies = {int(m.eq_obj1id[e]), int(m.eq_obj2id[e])}
+            tied = bodies & obj_tree
+        elif kind == int(eq.mjEQ_JOINT):
+            tied = {int(m.eq_obj1id[e]), int(m.eq_obj2id[e])} & set(obj_joints)
+        else:
+            continue
+        if tied:
+            name = _name(m, _OBJ.mjOBJ_EQUALITY, e, "equality")
+            what = eq(kind).name[5:].lower()
+            raise SceneError(
+                f"{spec.path}: the active {what} equality {name!r} ties object {spec.object!r} to the world or the hand; "
+                "graspkit models an object held by its contacts alone: remove it or give it active=\"false\"")
 
 
 def _hand_joints(spec, m, other_joints, joint_names) -> list[int]:

@@ -269,6 +269,10 @@ class _Table:
         return value if isinstance(value, (int, float)) else array
 
 
+#: the central-difference steps graspkit accepts (relative: rad, or x the model extent for slides)
+STEP_RANGE = (1e-6, 0.05)
+
+
 def _friction(t: _Table) -> tuple[float, float | None] | None:
     value = t.get("friction")
     if value is None:
@@ -420,7 +424,12 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     conventions = ConventionSpec(t.choice("jacobian", "material", JACOBIAN_POINTS), t.choice("wrench", "world", WRENCH_FRAMES))
 
     t = _Table(path, "extraction", doc.get("extraction", {}), ("step", "error_estimate"))
-    extraction = ExtractionSpec(t.number("step", None), t.boolean("error_estimate", True))
+    step = t.number("step", None)
+    if step is not None and not STEP_RANGE[0] <= step <= STEP_RANGE[1]:
+        raise SpecError(
+            f"{t.name('step')} is {step!r}; expected a step in [{STEP_RANGE[0]:g}, {STEP_RANGE[1]:g}] (rad, or times the "
+            "model extent for slides): below it rounding swamps the differences, above it the kinematics' curvature does")
+    extraction = ExtractionSpec(step, t.boolean("error_estimate", True))
 
     return GraspSpec(
         path=path,

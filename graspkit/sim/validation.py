@@ -44,6 +44,8 @@ DEFAULT_AMPLITUDES = (1e-2, 3e-3, 1e-3)
 NEGLIGIBLE = 1e-6
 #: relative errors below this are the replay's resolution (see the module doc)
 PRECISION = 1e-6
+#: the verdict "wrong" (Validation.disagreements): order below this and relative error above that
+WRONG_ORDER, WRONG_ERROR = 1.5, 1e-3
 #: how a prediction is replayed: spring-mode simulation, MuJoCo's contacts, or exact statics
 MODES = ("springs", "contacts", "statics")
 
@@ -91,11 +93,25 @@ class Validation:
             "reference_residual": self.reference_residual,
             "notes": list(self.notes),
             "cases": [c.to_dict() for c in self.cases],
+            "disagreements": self.disagreements(),
         }
 
     @property
     def all_settled(self) -> bool:
         return all(all(c.settled) for c in self.cases)
+
+    def disagreements(self) -> list[str]:
+        """The verdict "the prediction is wrong": every variable whose relative error is above
+        :data:`WRONG_ERROR` at the smallest amplitude with a fitted order below :data:`WRONG_ORDER`
+        (a correct linearization converges with order 2), as "case dvar: ..." lines."""
+        out = []
+        for c in self.cases:
+            for v, order in c.order.items():
+                errs = c.relative_error.get(v)
+                if errs is not None and order is not None and order < WRONG_ORDER and errs[-1] > WRONG_ERROR:
+                    out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, "
+                               f"order {order:.2f}")
+        return out
 
     def worst_order(self) -> float | None:
         orders = [o for c in self.cases for o in c.order.values() if o is not None]
@@ -117,8 +133,15 @@ class Validation:
                                  + (f"   order {order:.2f}" if order is not None else ""))
                 else:
                     errs = ", ".join(f"{e:.2e}" for e in err)
+                    unresolved = ("(one amplitude: no order can be fitted)" if len(c.amplitudes) < 2
+                                  else "(linear to the replay's precision)")
                     lines.append(f"  d{v:6s} relative error {errs}   order {order:.2f}" if order is not None
-                                 else f"  d{v:6s} relative error {errs}   (linear to the replay's precision)")
+                                 else f"  d{v:6s} relative error {errs}   {unresolved}")
+        wrong = self.disagreements()
+        lines.append(f"verdict: the prediction disagrees with the replay ({len(wrong)} variable(s) converge with order "
+                     f"< {WRONG_ORDER:g} at errors above {WRONG_ERROR:g})" if wrong else
+                     "verdict: the prediction agrees with the replay (no variable converges with order < "
+                     f"{WRONG_ORDER:g} at errors above {WRONG_ERROR:g})")
         return "\n".join(lines)
 
 
