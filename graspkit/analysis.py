@@ -61,6 +61,8 @@ class Analysis:
         doc["subspaces"] = {
             name: {
                 "dim": s.dim,
+                "condition_number": s.condition,
+                "basis_form": s.form,
                 "zero": list(s.zero),
                 "nonzero": list(s.nonzero),
                 "basis": {k: _rows(v) for k, v in s.blocks().items()},

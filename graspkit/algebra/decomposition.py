@@ -32,12 +32,14 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg
 
 from ..errors import InputError
 from ..model.actuation import Actuation
 from ..model.layout import BlockLayout
 from .fgm import FGM
 from .linalg import DEFAULT_RTOL, equilibrate, nullspace, nullspace_exact, rationalize, rref, rref_exact
+from .presentation import present
 
 __all__ = ["Task", "TASKS", "tasks_for", "Subspace", "SolutionSpace", "Decomposition", "solution_space", "decompose"]
 
@@ -84,7 +86,8 @@ class Subspace:
 
     ``basis`` has shape (c_Phi, dim); ``blocks()`` splits it by variable, each block of shape
     (block size, dim). Basis vectors are normalized so that the block of the first non-zero
-    variable (or the whole vector, for tasks without one) is in reduced echelon form.
+    variable (or the whole vector, for tasks without one) is in reduced echelon form, unless
+    that would make the basis ill-conditioned (see ``form`` and ``condition``).
     """
 
     name: str
@@ -93,6 +96,11 @@ class Subspace:
     dim: int
     basis: np.ndarray
     layout: BlockLayout
+    #: normalized condition number of ``basis`` (columns at unit norm; 1 is orthonormal)
+    condition: float = 1.0
+    #: how the basis is presented: "echelon" (the lead block in reduced echelon form), "pivoted"
+    #: (its best-conditioned entries an identity) or "orthonormal"
+    form: str = "echelon"
 
     def blocks(self) -> dict[str, np.ndarray]:
         return self.layout.split(self.basis, axis=0)
@@ -203,10 +211,18 @@ class SolutionSpace:
     _scale: np.ndarray  # column scaling: dphi = scale * (work coordinates)
     _backend: object
     _cache: dict = field(default_factory=dict, repr=False, compare=False)  # {Z = 0} bases by Z
+    #: the FGM in work coordinates (Phi* diag(scale)), to put presented bases back on it exactly
+    _matrix: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def dim(self) -> int:
         return self.gamma.shape[1]
+
+    @property
+    def _matrix_max(self) -> float:
+        if "matrix_max" not in self._cache:
+            self._cache["matrix_max"] = max(float(np.max(np.abs(self._matrix))), 1e-300)
+        return self._cache["matrix_max"]
 
     def _check_names(self, names: Iterable[str], what: str) -> tuple[str, ...]:
         names = tuple(names)
@@ -256,28 +272,35 @@ class SolutionSpace:
             complement = BZ @ be.complement(coefficients, k)
         else:
             complement = BZ
-        basis = self._present(be.to_float(complement) * self._scale[:, None], nonzero)
+        work = be.to_float(complement)
+        if not be.exact and self._matrix is not None:
+            work = self._onto_zero_space(work, zero)
+        basis, condition, form = self._present(work * self._scale[:, None], nonzero)
         basis.setflags(write=False)
-        return Subspace(name, zero, nonzero, basis.shape[1], basis, self.layout)
+        return Subspace(name, zero, nonzero, basis.shape[1], basis, self.layout, condition, form)
 
-    def _present(self, V: np.ndarray, lead: tuple[str, ...]) -> np.ndarray:
-        """Recombine basis vectors so that their ``lead`` block is in reduced echelon form."""
-        d = V.shape[1]
-        if d == 0:
+    def _onto_zero_space(self, V: np.ndarray, zero: tuple[str, ...]) -> np.ndarray:
+        """V (work coordinates) moved onto {Phi* dphi = 0, Z = 0} exactly, by the least correction
+        of its free rows. The RREF method zeroes the Z rows of combinations whose Z part is at its
+        pivot tolerance, which leaves a residual of that order where the geometry is nearly
+        degenerate; the correction removes it (it is skipped at rounding level)."""
+        if V.size == 0:
             return V
-        idx = self.layout.indices(lead) if lead else np.arange(self.layout.total)
-        block = V[idx].T
-        # pivots at rounding-noise level would scale a vector by ~1e12: they are not pivots
-        tol = PRESENT_RTOL * max(float(np.max(np.abs(block))), 1e-300)
-        R, piv = rref(np.hstack([block, np.eye(d)]), tol=tol, ncols=idx.size)
-        out = V @ R[:, idx.size :].T  # the same span: R's right part is invertible
-        scale = np.max(np.abs(out), axis=0, keepdims=True)  # each vector against its own size
-        out[np.abs(out) < 1e-13 * np.maximum(scale, 1e-300)] = 0.0
+        residual = self._matrix @ V  # V's Z rows are zero
+        if np.max(np.abs(residual)) <= 1e-14 * self._matrix_max * float(np.max(np.abs(V))):
+            return V
+        free = np.ones(V.shape[0], bool)
+        if zero:
+            free[self.layout.indices(zero)] = False
+        A = self._matrix[:, free]
+        out = V.copy()
+        out[free] -= scipy.linalg.lstsq(A, residual, lapack_driver="gelsy", check_finite=False)[0]
         return out
 
+    def _present(self, V: np.ndarray, lead: tuple[str, ...]) -> tuple[np.ndarray, float, str]:
+        """See :func:`graspkit.algebra.presentation.present`; ``lead`` names the lead block."""
+        return present(V, self.layout.indices(lead) if lead else np.arange(self.layout.total))
 
-#: relative pivot tolerance of the presentation RREF (Subspace basis normalization)
-PRESENT_RTOL = 1e-9
 
 #: the canonical form gives the nullspace when cond(Phi_d*) is below this
 CANONICAL_MAX_CONDITION = 1e8
@@ -329,7 +352,7 @@ def solution_space(
         method = "rref"
     cert = dict(cert, rtol=0.0 if exact else rtol)
     gamma.setflags(write=False)
-    return SolutionSpace(gamma, fgm.cols, rank, cert, method, work, scale, backend)
+    return SolutionSpace(gamma, fgm.cols, rank, cert, method, work, scale, backend, _matrix=fgm.matrix * scale[None, :])
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,81 @@
+"""How a subspace's basis is presented: recombined so that a lead block reads as a reduced
+echelon form, as long as that costs no conditioning.
+
+A basis spans its subspace whatever its form; the echelon form only makes it readable (each
+vector a unit entry where the others have zeros, e.g. eq. 28's du_x = 1). Near a symmetry some
+entries are genuinely tiny instead of zero, and an echelon pivot on such an entry would scale a
+vector by its inverse: presenting never costs more than :data:`PRESENT_MAX_CONDITION` in the
+normalized condition number.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .linalg import rref
+
+__all__ = ["PRESENT_RTOL", "PRESENT_MAX_CONDITION", "present", "normalized_condition"]
+
+#: relative pivot tolerance of the presentation RREF (Subspace basis normalization)
+PRESENT_RTOL = 1e-9
+#: the largest normalized condition number a presented basis may have (else pivoted, orthonormal)
+PRESENT_MAX_CONDITION = 1e4
+
+
+def present(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
+    """The basis V (n, d) recombined so that its lead rows ``idx`` are in reduced echelon form,
+    unless that costs conditioning: (basis, its normalized condition number, the form used:
+    "echelon", "pivoted", "orthonormal" or "empty").
+
+    Presenting never costs more than :data:`PRESENT_MAX_CONDITION` in the normalized
+    condition number (columns scaled to unit norm): an echelon form whose pivot is a tiny
+    entry (geometry a hair off a symmetry) is replaced by pivots chosen by column-pivoted QR
+    on the lead block, and, should that fail too, by an orthonormal basis.
+    """
+    d = V.shape[1]
+    if d == 0:
+        return V, 1.0, "empty"
+    block = V[idx].T
+    # pivots at rounding-noise level would scale a vector by ~1e12: they are not pivots
+    tol = PRESENT_RTOL * max(float(np.max(np.abs(block))), 1e-300)
+    R, piv = rref(np.hstack([block, np.eye(d)]), tol=tol, ncols=idx.size)
+    out, form = V @ R[:, idx.size :].T, "echelon"  # the same span: R's right part is invertible
+    condition = normalized_condition(out)
+    if not condition <= PRESENT_MAX_CONDITION:
+        out, form = _pivoted(V, block), "pivoted"
+        condition = normalized_condition(out)
+    if not condition <= PRESENT_MAX_CONDITION:
+        out, form = np.linalg.qr(V / np.linalg.norm(V, axis=0))[0], "orthonormal"
+        condition = normalized_condition(out)
+    scale = np.max(np.abs(out), axis=0, keepdims=True)  # each vector against its own size
+    out[np.abs(out) < 1e-13 * np.maximum(scale, 1e-300)] = 0.0
+    return out, condition, form
+
+
+def normalized_condition(B: np.ndarray) -> float:
+    """cond(B) after scaling every column to unit norm (1 for an orthonormal basis)."""
+    norms = np.linalg.norm(B, axis=0)
+    if not np.all(np.isfinite(B)) or np.any(norms == 0):
+        return float("inf")
+    Bn = B / norms
+    lam = np.linalg.eigvalsh(Bn.T @ Bn)  # the Gram matrix: d x d, d small
+    if lam[0] > 1e-8 * lam[-1]:  # resolved this way to ~1e-8 relative
+        return float(np.sqrt(lam[-1] / lam[0]))
+    s = np.linalg.svd(Bn, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+def _pivoted(V: np.ndarray, block: np.ndarray) -> np.ndarray:
+    """V recombined so that lead entries chosen by column-pivoted QR of ``block`` (d, lead) are
+    an identity: the best-conditioned pivots the lead block has; vectors beyond its rank have a
+    zero lead block."""
+    d = V.shape[1]
+    _, r, perm = scipy.linalg.qr(block, pivoting=True, mode="economic")
+    diag = np.abs(np.diag(r))
+    rank = int(np.sum(diag > PRESENT_RTOL * max(float(diag[0]) if diag.size else 0.0, 1e-300)))
+    lead = block[:, perm[:rank]].T  # (rank, d): the chosen lead entries of each vector
+    X = np.linalg.pinv(lead)  # lead @ X = I
+    if rank < d:  # the rest: combinations with no lead block (the same rank decision)
+        X = np.hstack([X, np.linalg.svd(block.T)[2][rank:].T])
+    return V @ X
