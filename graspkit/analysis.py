@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._threads import one_blas_thread
 from .algebra.canonical import CanonicalForm, canonical_form, check_inputs
 from .algebra.decomposition import Decomposition, decompose
 from .algebra.fgm import FGM, assemble_fgm
@@ -102,8 +103,13 @@ class Analysis:
         rank_note = "full row rank" if dec.rank == r else f"RANK DEFICIENT by {r - dec.rank}"
         tol = dec.tolerances
         add(f"FGM (eq. 14): {r} x {c}, rank {dec.rank} ({rank_note})")
-        rank_how = (f"rank {tol['rank_tolerance']:.2e} on the equilibrated FGM (smallest kept singular value "
-                    f"{_g(tol['sigma_min_kept'])})" if tol["nullspace"] == "SVD" else f"nullspace from the {tol['nullspace']}")
+        if tol["nullspace"] == "SVD":
+            rank_how = (f"rank {tol['rank_tolerance']:.2e} on the equilibrated FGM (smallest kept singular value "
+                        f"{_g(tol['sigma_min_kept'])})")
+        elif tol["nullspace"] == "exact":
+            rank_how = "nullspace in exact rational arithmetic (sympy)"
+        else:
+            rank_how = f"nullspace from the {tol['nullspace']}"
         add(f"  tolerances: rtol {tol['rtol']:.1e}, {rank_how}, RREF pivots {tol['rref_tolerance']:.2e} [{tol['method']}]")
         add(f"solution space: dim {dec.solution_space_dim} (#w + #{act.reference} = {sz['w'] + sz[act.reference]})")
         add("subspaces (Sec. 4.1):")
@@ -114,10 +120,13 @@ class Analysis:
         cond = f"cond(Phi_d*) {cf.condition_number:.3g}, " if cf.condition_number is not None else ""
         add(f"canonical form (eq. 19), inputs {inputs} [{cf.method}]: {cond}residual {cf.residual:.1e}")
         zero = dec.tolerances["rtol"] * max(float(np.max(np.abs(cf.phi_i))), 1.0) if cf.phi_i.size else 0.0
+        add("  (each property as the physical map: the output per unit input, at the other input held; the raw W and "
+            "R blocks of eq. 19 are in --json under canonical)")
         for name, value in _properties(cf).items():
             value = np.where(np.abs(value) <= zero, 0.0, value)
             rank = int(np.linalg.matrix_rank(value, tol=zero)) if value.size else 0
-            add(f"  {name.replace('_', ' ')} {value.shape[0]}x{value.shape[1]}, rank {rank} (tolerance {zero:.1e}):")
+            add(f"  {name.replace('_', ' ')}: {_MAPS[name].format(ref=cf.inputs[1])}, {value.shape[0]}x{value.shape[1]}, "
+                f"rank {rank} (tolerance {zero:.1e}):")
             add(_indent(_fmt(value)))
         if self.quality is not None:
             out.extend(self.quality.report_lines())
@@ -126,15 +135,28 @@ class Analysis:
             add(f"response (eq. 18) to {given}:")
             floor = dec.tolerances["rtol"] * max((float(np.max(np.abs(v))) for v in self.response.values() if v.size), default=0.0)
             for k, v in self.response.items():
-                add(f"  d{k:8s}= {_fmt(np.where(np.abs(v) <= floor, 0.0, v))}")
+                lead = f"  d{k:8s}= "
+                add(lead + _fmt(np.where(np.abs(v) <= floor, 0.0, v), lead))
         return "\n".join(out)
 
 
+#: what each named property maps, as the report says it ({ref}: the second input)
+_MAPS = {
+    "controllable_internal_forces": "dfc per d{ref} (-R_f)",
+    "contact_force_transmission": "dfc per dw (-W_f)",
+    "controllable_object_displacements": "du per d{ref} (-R_u)",
+    "grasp_compliance": "du per dw (C_g = -W_u)",
+    "grasp_stiffness": "dw per du (K_g = -W_w)",
+}
+
+
 def _properties(cf: CanonicalForm) -> dict[str, np.ndarray]:
-    props = {"controllable_internal_forces": cf.controllable_internal_forces}
+    """The named properties of Sec. 3.2 as physical maps (output per input, eq. 18): the
+    spans of R_f and R_u are the paper's subspaces, their signs those of the response."""
+    props = {"controllable_internal_forces": -cf.controllable_internal_forces}
     if cf.inputs[0] == "w":
         props["contact_force_transmission"] = cf.contact_force_transmission
-        props["controllable_object_displacements"] = cf.controllable_object_displacements
+        props["controllable_object_displacements"] = -cf.controllable_object_displacements
         props["grasp_compliance"] = cf.grasp_compliance
     else:
         props["grasp_stiffness"] = cf.grasp_stiffness
@@ -149,10 +171,24 @@ def _g(x) -> str:
     return "n/a" if x is None else f"{x:.3g}"
 
 
-def _fmt(a: np.ndarray) -> str:
+def _fmt(a: np.ndarray, prefix: str = "") -> str:
+    """Four significant digits per entry, columns aligned; entries below 1e-12 of the largest
+    (rounding) as 0; a long vector wrapped with its lines indented under the first (``prefix``
+    is what stands before it)."""
     a = np.asarray(a, dtype=float)
-    a = np.where(np.abs(a) < 5e-5 * max(float(np.max(np.abs(a))) if a.size else 0.0, 1e-300), 0.0, a) + 0.0
-    return np.array2string(a, precision=4, suppress_small=True, max_line_width=110)
+    a = np.where(np.abs(a) < 1e-12 * max(float(np.max(np.abs(a))) if a.size else 0.0, 1e-300), 0.0, a) + 0.0
+    cells = np.vectorize(lambda x: "0" if x == 0 else f"{x:.4g}", otypes=[object])(a) if a.size else np.array([])
+    width = max((len(c) for c in cells.ravel()), default=1)
+    if a.ndim == 2:
+        return "\n".join("[" + " ".join(c.rjust(width) for c in row) + "]" for row in cells)
+    items, lines, line = [c.rjust(width) for c in cells.ravel()], [], "["
+    for k, item in enumerate(items):
+        if len(prefix) + len(line) + len(item) + 1 > 110 and line != "[":
+            lines.append(line)
+            line = " "
+        line += ("" if line in ("[", " ") else " ") + item
+    lines.append(line + "]")
+    return ("\n" + " " * len(prefix)).join(lines)
 
 
 def _indent(text: str, pad: str = "    ") -> str:
@@ -186,6 +222,11 @@ def analyze(
     """
     if method not in METHODS:
         raise InputError(f"method {method!r} is unknown; expected one of {', '.join(METHODS)}")
+    with one_blas_thread():  # small dense algebra: one BLAS thread is fastest (graspkit._threads)
+        return _analyze(model, inputs, values, rtol, exact, method, source, extra, quality, cones, length)
+
+
+def _analyze(model, inputs, values, rtol, exact, method, source, extra, quality, cones, length) -> Analysis:
     act = model.actuation
     firsts, seconds = act.input_choices
     names = (*firsts, *seconds)

@@ -46,8 +46,11 @@ def read_configs(path: str | Path) -> np.ndarray:
 
 
 def _init(spec_path: str) -> None:
+    from ._threads import limit_process
     from .scene.mjcf import compile_mjcf
     from .scene.spec import load_spec
+
+    limit_process()  # a worker of graspkit's own: one BLAS thread for its lifetime (no oversubscription)
 
     spec = load_spec(spec_path)
     _STATE["spec"], _STATE["model"] = spec, compile_mjcf(spec.mjcf)

@@ -380,6 +380,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(_join_negative_vectors(sys.argv[1:] if argv is None else argv))
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"  # offscreen rendering; read when MuJoCo is imported
+    from ._threads import limit_process
+
+    limit_process()  # the command's own process: small dense algebra runs fastest on one BLAS thread
     try:
         if args.command == "analyze":
             if not (0 < args.rtol < 1):

@@ -15,6 +15,8 @@ installed, the Shadow hand):
 - ratio = graspkit_s / floor_s. Times are the minimum over ``--repeat`` runs;
 - grasps_per_s: ``graspkit batch`` throughput on ``--batch`` small perturbations of the
   reference (contacts re-detected for each), over all local cores;
+- threads: the BLAS libraries and their thread counts outside graspkit's calls (graspkit runs its
+  small dense algebra on one BLAS thread, graspkit._threads; floor and analysis are timed so);
 - replay_springs_s, replay_statics_s: one validation replay of the first reference-input
   direction at amplitude 1e-2, by spring-mode simulation (settled to its tolerance) and by
   Newton on the equilibrium manifold (to a relative residual of 1e-12), set-up excluded.
@@ -34,6 +36,7 @@ import numpy as np
 import scipy.linalg
 
 from graspkit import assemble_fgm, canonical_form, decompose
+from graspkit._threads import blas_threads, one_blas_thread
 from graspkit.algebra.canonical import split_columns
 from graspkit.batch import run_batch
 from graspkit.model.grasp_model import GraspModel
@@ -53,10 +56,11 @@ CASES = {
 
 def best(fn, repeat: int) -> float:
     times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
+    with one_blas_thread():
+        for _ in range(repeat):
+            start = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - start)
     return min(times)
 
 
@@ -145,8 +149,12 @@ def main() -> int:
                   + (f"batch {rate:7.1f} grasps/s   " if rate else "")
                   + f"replay springs {t_springs * 1e3:7.1f} ms, statics {t_statics * 1e3:6.2f} ms   "
                   + f"({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {results[name]['fgm']})")
+    threads = blas_threads()
     if args.json:
-        print(json.dumps({"cases": results}, indent=1))
+        print(json.dumps({"cases": results, "threads": threads}, indent=1))
+    else:
+        print("threads: " + ", ".join(f"{t['library']} {t['num_threads']}" for t in threads)
+              + " outside graspkit's calls; inside them one BLAS thread (graspkit._threads)")
     return 0
 
 

@@ -18,8 +18,8 @@ from graspkit import (
     decompose,
     gerome_b,
 )
-from graspkit.model.actuation import actuation
 from graspkit.algebra.decomposition import TASKS
+from graspkit.model.actuation import actuation
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 chains = st.sampled_from(CHAINS)

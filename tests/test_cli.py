@@ -1,17 +1,19 @@
 """The ``graspkit analyze`` command on matrix files: report, JSON keys and one-line errors."""
 
 import json
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.io
+from planar import load_reference, seed_power_grasp_terms
 
+from graspkit import GraspModel
 from graspkit.cli import main
 from graspkit.io.matrixfile import load_matrix_file, save_matrix_file
-from graspkit import GraspModel
-from planar import load_reference, seed_power_grasp_terms
 
 REF = load_reference()
 S1 = np.array(REF["cases"]["one_synergy"]["synergy_matrix"])
@@ -160,3 +162,20 @@ def test_save_and_load_round_trip_refuses_overwrite(tmp_path):
 def test_module_entry_point(seed_npz):
     proc = subprocess.run([sys.executable, "-m", "graspkit", "analyze", str(seed_npz)], capture_output=True, text=True)
     assert proc.returncode == 0 and "solution space: dim 4" in proc.stdout
+
+
+def test_report_prints_physical_maps_with_significant_digits(capsys):
+    root = Path(__file__).resolve().parents[1] / "models"
+    assert main(["analyze", str(root / "seed_power_grasp_synergy.toml"), "--dsigma-r", "1"]) == 0
+    out = capsys.readouterr().out
+    maps = out[out.index("controllable internal forces: dfc per dsigma_r (-R_f)"):]
+    first = float(maps.splitlines()[1].strip(" []"))
+    response = out[out.index("  dfc      = ["):].split("[", 1)[1].split()[0]
+    assert first == pytest.approx(0.5043, abs=1e-4) and float(response) == pytest.approx(first, abs=1e-4)
+    assert main(["analyze", str(root / "tripod_hand.toml")]) == 0
+    out = capsys.readouterr().out
+    compliance = out[out.index("grasp compliance: du per dw"):].split("\n", 1)[1].split("quality")[0]
+    assert "e-0" in compliance and not re.search(r"(?<![\d.])-?0\.(?!\d)", compliance)  # no bare 0. or -0.
+    assert main(["analyze", str(root / "seed_power_grasp.toml"), "--exact"]) == 0
+    out = capsys.readouterr().out
+    assert "nullspace from the exact" not in out and "exact rational arithmetic" in out

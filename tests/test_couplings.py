@@ -13,8 +13,8 @@ import pytest
 from graspkit import GraspModel
 from graspkit.cli import main
 from graspkit.errors import SceneError, SpecError
-from graspkit.scene.grasp import load_grasp
 from graspkit.model.synergy import SynergyMap
+from graspkit.scene.grasp import load_grasp
 from graspkit.sim.validation import validate
 
 MODELS = Path(__file__).resolve().parents[1] / "models"

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from planar import PlanarContact, planar_terms, seed_power_grasp_terms
 
 from graspkit import (
     GraspModel,
@@ -16,7 +17,6 @@ from graspkit import (
     gerome_b,
 )
 from graspkit.model.layout import BlockLayout
-from planar import PlanarContact, planar_terms, seed_power_grasp_terms
 
 T = seed_power_grasp_terms()
 

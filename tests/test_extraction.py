@@ -12,12 +12,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from planar import load_reference, seed_power_grasp_terms
+from spatial import hand_mjcf, random_spatial_hand
 
 from graspkit.scene.contact_models import selection
 from graspkit.scene.extraction import Kinematics, MaterialContact, extract
 from graspkit.scene.grasp import load_grasp
-from planar import load_reference, seed_power_grasp_terms
-from spatial import hand_mjcf, random_spatial_hand
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 MODEL_OF_SIZE = {3: "hard_finger", 4: "soft_finger", 6: "complete"}

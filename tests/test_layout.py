@@ -19,8 +19,8 @@ ALLOWED = {
     "sim": {"model", "algebra", "scene"},
     "io": {"model", "algebra", "scene", "sim"},
 }
-#: modules every stage may import: the exception hierarchy and the lazy re-export helper
-BASE = {"errors", "_lazy"}
+#: modules every stage may import: the exception hierarchy, the lazy re-export helper, BLAS threads
+BASE = {"errors", "_lazy", "_threads"}
 #: third-party packages the matrix-level stages never import
 HEAVY = {"mujoco", "rerun", "trimesh", "PIL", "matplotlib", "ray", "pyarrow"}
 PURE = {"model", "algebra", "quality"}

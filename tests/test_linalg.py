@@ -35,3 +35,25 @@ def test_limited_pivots_return_the_row_operations(seed, k, r):
     Re, epiv = rref_exact(sympy.Matrix(np.hstack([X, np.eye(k)]).astype(int)), ncols=r)
     assert tuple(epiv) == piv
     np.testing.assert_allclose(np.array(Re.tolist(), dtype=float)[:, :r], R[:, :r], atol=1e-9)
+
+
+def test_graspkit_runs_on_one_blas_thread_and_restores_the_callers(monkeypatch):
+    import graspkit.analysis as analysis
+    from graspkit import GraspModel
+    from graspkit._threads import blas_threads, one_blas_thread
+
+    before = [t["num_threads"] for t in blas_threads()]
+    seen = []
+    original = analysis.assemble_fgm
+
+    def spy(model):
+        seen.extend(t["num_threads"] for t in blas_threads())
+        return original(model)
+
+    monkeypatch.setattr(analysis, "assemble_fgm", spy)
+    rng = np.random.default_rng(0)
+    analysis.analyze(GraspModel(G=rng.normal(size=(3, 6)), J=rng.normal(size=(6, 4)), Kc=10.0, Kq=1.0, Ks=1.0))
+    assert seen and set(seen) == {1}
+    assert [t["num_threads"] for t in blas_threads()] == before
+    with one_blas_thread():
+        assert {t["num_threads"] for t in blas_threads()} == {1}

@@ -7,9 +7,9 @@ transcribes them.
 
 import numpy as np
 import pytest
+from planar import load_reference, seed_power_grasp_terms
 
 from graspkit import GraspModel, assemble_fgm, canonical_form, decompose, gerome_b
-from planar import load_reference, seed_power_grasp_terms
 
 REF = load_reference()
 K = REF["stiffness"]

@@ -9,9 +9,9 @@ import pytest
 import scipy.linalg
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
+from randomhands import random_model
 
 from graspkit import TASKS, SingularFGMError, assemble_fgm, canonical_form, decompose, gerome_b
-from randomhands import random_model
 
 hands = st.builds(
     dict,
@@ -141,8 +141,9 @@ def test_grasp_stiffness_inverts_grasp_compliance(params):
 def test_exact_and_float_decompositions_agree(seed, synergies):
     """On exactly rational hands (positions and preload on a 1/8 grid, integer stiffness and
     synergies) exact rational RREF and the float method with its tolerance agree."""
-    from graspkit import GraspModel
     from planar import random_planar_hand
+
+    from graspkit import GraspModel
 
     rng = np.random.default_rng(seed)
     terms = random_planar_hand(rng, fingers=2, joints=3, soft=True, grid=0.125)

@@ -159,3 +159,19 @@ def test_mesh_geoms_become_meshes(tmp_path):
         if "Mesh3D:triangle_indices" in batch.schema.names:
             rows[chunk.entity_path] = len(batch.column("Mesh3D:triangle_indices").to_pylist()[0])
     assert rows["/world/b/g"] == 20 and "/world/floor" in rows
+
+
+def test_entity_paths_escape_mjcf_names(tmp_path, capfd):
+    """MJCF names may hold spaces and colons (the Shadow hand's "robot0:hand mount")."""
+    import mujoco
+
+    from graspkit.io.recording import Recorder
+
+    m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body name="robot0:hand mount"><freejoint/>'
+                                       '<geom name="pad 1" size=".1"/></body></worldbody></mujoco>')
+    rec = Recorder(tmp_path / "names.rrd")
+    rec.log_scene(m)
+    rec.log_bodies(mujoco.MjData(m))
+    rec.close()
+    assert "Unescaped" not in capfd.readouterr().err
+    assert (tmp_path / "names.rrd").stat().st_size > 0

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from planar import REFERENCE, load_reference
 
 from graspkit.cli import main
 from graspkit.reference import compare_seed
-from planar import REFERENCE, load_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKS = compare_seed(ROOT / "models", REFERENCE)

@@ -8,12 +8,12 @@ import json
 import numpy as np
 import pytest
 import sympy as sp
+from randomhands import CHAINS, random_chain_model, random_model
 
 from graspkit import NoPivotError, assemble_fgm, canonical_form
-from graspkit.cli import main
 from graspkit.algebra.symbolic import evaluate, symbolic_gerome_b
+from graspkit.cli import main
 from graspkit.model.actuation import PARAMETERS
-from randomhands import CHAINS, random_chain_model, random_model
 
 
 def interpret(e, values, sizes):

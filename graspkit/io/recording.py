@@ -92,7 +92,8 @@ class Recorder:
     def log_scene(self, m: mujoco.MjModel, *, bodies=None) -> None:
         """Static meshes of every geom of ``bodies`` (default all but the world's static geoms)."""
         rr = self.rr
-        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(m.nbody)]
+        escape = rr.escape_entity_path_part  # MJCF names may hold spaces and colons ("robot0:hand mount")
+        names = [escape(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}") for b in range(m.nbody)]
         self._names = names
         self._bodies = list(range(1, m.nbody)) if bodies is None else list(bodies)
         for g in range(m.ngeom):
@@ -104,7 +105,7 @@ class Recorder:
             mesh = geom_mesh(m, g)
             if mesh is None:
                 continue
-            gname = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+            gname = escape(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}")
             path = f"world/{names[b]}/{gname}" if b else f"world/{gname}"
             rgba = (np.clip(m.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
             self.rec.log(path, rr.Transform3D(translation=m.geom_pos[g], quaternion=_xyzw(m.geom_quat[g])), static=True)

@@ -23,6 +23,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .._threads import one_blas_thread
 from ..errors import InputError, SceneError, SpecError
 from ..model.actuation import SOFT_SYNERGY, actuation
 from ..model.friction import FrictionCones
@@ -126,6 +127,11 @@ def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] 
 
     ``qpos`` replaces the spec's reference configuration (see :func:`graspkit.scene.scene.load_scene`)."""
     spec = spec if isinstance(spec, GraspSpec) else load_spec(spec)
+    with one_blas_thread():
+        return _load(spec, progress, qpos, model)
+
+
+def _load(spec: GraspSpec, progress, qpos, model) -> Grasp:
     scene = load_scene(spec, progress=progress, qpos=qpos, model=model)
     m, d = scene.model, scene.data
     notes = list(scene.notes)
