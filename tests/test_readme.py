@@ -7,12 +7,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_readme_python_example_runs(capsys):
+def test_readme_python_example_runs(capsys, tmp_path):
     text = (ROOT / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     assert blocks
     cwd = os.getcwd()
-    os.chdir(ROOT)
+    (tmp_path / "models").symlink_to(ROOT / "models")  # the examples' paths; what they write stays here
+    os.chdir(tmp_path)
     try:
         for block in blocks:
             exec(compile(block, "README.md", "exec"), {})

@@ -64,6 +64,11 @@ class Grasp:
     synergy: SynergyMap | None = field(default=None, repr=False, compare=False)
 
     @property
+    def reference_qpos(self) -> np.ndarray:
+        """The MJCF's qpos (its own nq, as written) at the reference configuration: a copy."""
+        return np.array(self.scene.source_data.qpos, dtype=float) if self.scene is not None else np.zeros(0)
+
+    @property
     def inputs(self) -> tuple[str, str]:
         """The spec's input choice for this grasp's actuation chain."""
         return self.spec.inputs.resolve(self.model.actuation)
