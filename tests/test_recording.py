@@ -175,3 +175,28 @@ def test_entity_paths_escape_mjcf_names(tmp_path, capfd):
     rec.close()
     assert "Unescaped" not in capfd.readouterr().err
     assert (tmp_path / "names.rrd").stat().st_size > 0
+
+
+def _hues(path):
+    """Pixels of the frames' normal axis (red) and of the preload arrows (orange)."""
+    from PIL import Image
+
+    a = np.asarray(Image.open(path).convert("RGB")).astype(float)
+    R, G, B = a[..., 0], a[..., 1], a[..., 2]
+    red = int(np.sum((R > 90) & (R > 3 * G) & (R > 3 * B)))
+    orange = int(np.sum((R > 100) & (G > 0.35 * R) & (G < 0.75 * R) & (B < 0.3 * R)))
+    return red, orange
+
+
+@pytest.mark.parametrize(("name", "least"), [("seed_power_grasp.toml", (500, 2000)), ("tripod_hand.toml", (10, 100)),
+                                             ("shadow_hand_grasp.toml", (500, 1000))])
+def test_render_shows_every_frame_and_preload_arrow(tmp_path, name, least):
+    """Frames and arrows are drawn from the contacts outward through see-through geometry (they
+    used to point into the object and vanish: 0 red pixels on the tripod and the Shadow hand)."""
+    from test_models import needs
+
+    needs(ROOT / "models" / name)
+    path = tmp_path / "grasp.png"
+    assert main(["render", str(ROOT / "models" / name), "-o", str(path), "--width", "640", "--height", "480"]) == 0
+    red, orange = _hues(path)
+    assert red >= least[0] and orange >= least[1], (red, orange)

@@ -70,28 +70,37 @@ def _camera(cloud: np.ndarray, planar: bool, *, distance: float = 2.6) -> mujoco
 
 
 def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720, force: bool = False) -> Path:
-    """Render ``grasp`` (a :class:`~graspkit.scene.grasp.Grasp`) to a PNG at ``path``."""
+    """Render ``grasp`` (a :class:`~graspkit.scene.grasp.Grasp`) to a PNG at ``path``: each
+    contact's frame (n red, t1 green, t2 blue; every axis drawn from the contact point away from
+    the object, so the normal shows reversed), its preload (orange, an arrow ending on the contact
+    from outside), the hand and object see-through so that nothing hides them, and the camera
+    framed on the object and the contacts."""
     path = _output(path, force)
     scene = grasp.scene
     m, renderer = _offscreen(scene.model, width, height)
+    m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.45)
     d = mujoco.MjData(m)
     d.qpos[:] = scene.qpos_ref
     mujoco.mj_forward(m, d)
     points = np.array([c.point for c in grasp.contacts])
-    moving = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0]
-    cloud = np.vstack([points, d.xpos[1:], d.geom_xpos[moving]])
-    span = float(np.max(np.ptp(cloud, axis=0)))
+    normals = np.array([c.normal for c in grasp.contacts])
+    obj = [g for g in range(m.ngeom) if m.geom_bodyid[g] == scene.object_body]
+    radius = max(float(np.max(m.geom_rbound[obj])) if obj else 0.0, 1e-3)
+    hands = d.xpos[[c.hand_body for c in grasp.material]]
+    centre = d.xpos[scene.object_body]
+    span = max(float(np.max(np.ptp(np.vstack([points, hands, centre - radius, centre + radius]), axis=0))), 1e-3)
     fmax = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
-    scale = 0.25 * span / fmax
-    forces = [c.frame @ (c.B.T @ np.asarray(info.preload))[:3] for c, info in zip(grasp.material, grasp.contacts)]
-    cloud = np.vstack([cloud, points - scale * np.array(forces)])  # the arrow tails stay in view
-    cam = _camera(cloud, grasp.spec.planar)
+    scale = 0.4 * span / fmax
+    forces = np.array([c.frame @ (c.B.T @ np.asarray(info.preload))[:3] for c, info in zip(grasp.material, grasp.contacts)])
+    axis, width_ = 0.25 * span, 0.015 * span
+    tails = points - scale * forces
+    tips = [p + axis * a * (-1.0 if a @ n > 0 else 1.0) for c, p, n in zip(grasp.material, points, normals) for a in c.frame.T]
+    cam = _camera(np.vstack([points, hands, centre - radius, centre + radius, tails, tips]), grasp.spec.planar, distance=2.2)
     renderer.update_scene(d, camera=cam)
-    axis = 0.12 * span
-    width_ = 0.01 * span
-    for c, p, F in zip(grasp.material, points, forces):
+    for c, p, n, F in zip(grasp.material, points, normals, forces):
         for k, rgba in enumerate(((1, 0.1, 0.1, 1), (0.1, 0.8, 0.1, 1), (0.1, 0.3, 1, 1))):
-            _arrow(renderer.scene, p, p + axis * c.frame[:, k], 0.5 * width_, rgba)
+            a = c.frame[:, k]
+            _arrow(renderer.scene, p, p + axis * a * (-1.0 if a @ n > 0 else 1.0), 0.5 * width_, rgba)
         _arrow(renderer.scene, p - scale * F, p, width_, (1, 0.55, 0, 1))
     image = renderer.render()
     renderer.close()
