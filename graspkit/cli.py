@@ -320,9 +320,16 @@ def cmd_view(args) -> int:
         raise InputError(f"{path}: no such recording (a .rrd file written by graspkit validate --rrd or animate)")
     if not args.web and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
         raise InputError("no display for a native viewer here; use --web to serve a web viewer on 127.0.0.1")
-    if args.web:
-        _progress(f"serving {path} at http://127.0.0.1:{args.port} (Ctrl-C to stop)")
-    return subprocess.call(view_command(str(path), web=args.web, port=args.port, grpc_port=args.grpc_port))
+    if args.web:  # the page that shows the recording, not the viewer's empty welcome page
+        _progress(f"serving {path} at {viewer_url(args.port, args.grpc_port)} (Ctrl-C to stop)")
+    env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))  # the viewer's INFO lines stay out
+    return subprocess.call(view_command(str(path), web=args.web, port=args.port, grpc_port=args.grpc_port), env=env)
+
+
+def viewer_url(port: int, grpc_port: int) -> str:
+    """The web viewer's address with the recording server named in it, so that the page opens
+    on the recording."""
+    return f"http://127.0.0.1:{port}/?url=rerun+http://127.0.0.1:{grpc_port}/proxy"
 
 
 def cmd_render(args) -> int:

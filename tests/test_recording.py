@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspkit.cli import main, view_command
+from graspkit.cli import main, view_command, viewer_url
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "models" / "seed_power_grasp_synergy.toml"
@@ -98,6 +98,7 @@ def test_render_draws_the_grasp_with_forces(tmp_path):
 def test_view_command_and_errors(tmp_path, capsys, monkeypatch):
     cmd = view_command("x.rrd", web=True, port=9091)
     assert cmd[:3] == [sys.executable, "-m", "rerun"] and "--bind" in cmd and "127.0.0.1" in cmd
+    assert viewer_url(9091, 9877) == "http://127.0.0.1:9091/?url=rerun+http://127.0.0.1:9877/proxy"
     assert main(["view", str(tmp_path / "none.rrd")]) == 2
     assert "no such recording" in capsys.readouterr().err
     (tmp_path / "r.rrd").write_bytes(b"")
