@@ -14,7 +14,7 @@
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
     graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
-    graspkit symbolic [--latex] [--json] [--inputs w,sigma_r] [--actuation part,part,..]
+    graspkit symbolic [--latex] [--json] [--expand] [--inputs w,sigma_r] [--actuation part,part,..]
 
 FILE is a grasp spec (``.toml``, see :mod:`graspkit.scene.spec`) or a matrix file (``.npz`` or
 ``.mat``, see :mod:`graspkit.io.matrixfile`).
@@ -190,6 +190,8 @@ def _parser() -> argparse.ArgumentParser:
                        description="Run GEROME-B (Algorithm 1) on the FGM's block symbols and print every W and R "
                        "block of eq. (19) as an expression in G, J, S and the stiffnesses.")
     y.add_argument("--latex", action="store_true", help="LaTeX instead of plain text")
+    y.add_argument("--expand", action="store_true", help="every block written out in full (default: in terms of "
+                   "their common sub-expressions, each named once)")
     y.add_argument("--json", action="store_true", help="a JSON document {W: {..}, R: {..}} of sympy strings")
     y.add_argument("--inputs", default=None, help="the input choice (footnote 5), e.g. u,eta (default: w and the "
                    "chain's reference)")
@@ -360,16 +362,23 @@ def cmd_symbolic(args) -> int:
 
     inputs = None if args.inputs is None else tuple(x.strip() for x in args.inputs.split(","))
     parts = None if args.actuation is None else [x.strip() for x in args.actuation.split(",") if x.strip()]
-    result = symbolic_gerome_b(inputs=inputs, actuation_parts=parts)
+    result = symbolic_gerome_b(inputs=inputs, actuation_parts=parts, progress=_progress)
     inputs = result.inputs
-    text = result.text(latex=args.latex and not args.json)
-    if args.json:
-        print(json.dumps(text, indent=1))
+    latex = args.latex and not args.json
+    if args.json:  # machine-readable: every block in full, and the shared form beside it
+        print(json.dumps(dict(result.text(), shared=result.shared()), indent=1))
         return 0
     print(f"cFGM of eq. (19) for {' -> '.join(result.actuation)}, inputs d{inputs[0]}, d{inputs[1]} (GEROME-B pivots: "
           + ", ".join(f"{e}/{v}" for e, v in result.pivots) + ")")
-    for key, table in (("W", text["W"]), ("R", text["R"])):
-        for x, expr in table.items():
+    if args.expand:
+        text = result.text(latex=latex)
+    else:
+        text = result.shared(latex=latex)
+        print("common sub-expressions (each named once; --expand writes every block out in full):")
+        for name, expr in text["define"].items():
+            print(f"  {name} = {expr}")
+    for key in ("W", "R"):
+        for x, expr in text[key].items():
             print(f"{key}_{x} = {expr}")
     if inputs[0] == "w":
         import sympy

@@ -90,7 +90,7 @@ def test_symbolic_cli(capsys):
     assert "K_sigma" in doc["R"]["fc"] and "G" in doc["W"]["u"]
     assert main(["symbolic", "--latex"]) == 0
     assert "\\left(" in capsys.readouterr().out
-    assert main(["symbolic"]) == 0
+    assert main(["symbolic", "--expand"]) == 0
     out = capsys.readouterr().out
     assert "R_fc =" in out and "C_g = -W_u =" in out
 
@@ -162,3 +162,34 @@ def test_the_readme_form_of_the_adaptive_rf(seed):
     U = m.Qj + m.J.T @ m.Kc @ m.J - (m.J.T @ m.Kc @ m.G.T - m.Uj) @ V
     Rf = -P @ inv(U + m.Ke + m.R.T @ m.Kt @ m.R) @ m.R.T @ m.Kt
     np.testing.assert_allclose(Rf, cf.controllable_internal_forces, atol=1e-8 * max(1, np.abs(Rf).max()))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_shared_form_equals_the_numeric_canonical_form(symbolic, seed):
+    """The blocks in terms of their named common sub-expressions (what `graspkit symbolic`
+    prints), evaluated definition by definition with this test's own interpreter."""
+    model = random_model(seed, spatial=bool(seed % 2), fingers=3, joints=3, synergies=2)
+    cf = canonical_form(assemble_fgm(model))
+    values = {"G": model.G, "J": model.J, "K_c": model.Kc, "Q_j": model.Qj, "U_j": model.Uj, "U_g": model.Ug,
+              "K_q": model.Kq, "S": model.S, "Sigma": model.Sigma, "K_sigma": model.Ks}
+    sz = model.sizes
+    sizes = {"c": sz["fc"], "n_q": sz["q"], "n_sigma": sz["sigma"], "n_w": sz["w"]}
+    defs, W, R = symbolic[("w", "sigma_r")].shared_expressions()
+    assert defs and all(str(name).startswith("X") for name, _ in defs)
+    for name, expr in defs:  # each definition uses only the ones before it
+        values[str(name)] = interpret(expr, values, sizes)
+    for table, numeric in ((W, cf.W), (R, cf.R)):
+        for x, expr in table.items():
+            scale = max(1.0, np.max(np.abs(numeric[x])))
+            np.testing.assert_allclose(interpret(expr, values, sizes), numeric[x], atol=1e-8 * scale, err_msg=x)
+
+
+def test_symbolic_cli_prints_the_shared_form_and_progress(capsys):
+    assert main(["symbolic"]) == 0
+    captured = capsys.readouterr()
+    body = [line for line in captured.out.splitlines()[1:] if not line.startswith("C_g")]
+    assert "X1 = " in captured.out and "R_fc = " in captured.out and max(len(line) for line in body) < 120
+    assert "symbolic GEROME-B: pivot 6/6" in captured.err
+    assert main(["symbolic", "--expand"]) == 0
+    expanded = capsys.readouterr().out
+    assert "X1" not in expanded and "W_u = " in expanded

@@ -81,13 +81,14 @@ class NumericBlocks:
         return np.eye(block.shape[0])
 
 
-def eliminate(blocks: dict, rows, cols, dependent, prefs, algebra):
+def eliminate(blocks: dict, rows, cols, dependent, prefs, algebra, progress=None):
     """Algorithm 1 on a table of blocks ``{(equation, variable): block or None}`` (None: zero).
 
     For each pivot h (Definition 1, chosen from ``prefs`` first): step (i) multiplies its block
     row by Delta = Phi_hh^-1, step (ii) subtracts Phi_kh times it from every other block row k.
     ``algebra`` supplies the block operations (numeric or symbolic). Returns the pivots used, in
-    order; ``blocks`` then holds the canonical form."""
+    order; ``blocks`` then holds the canonical form. ``progress(k, n, pivot)`` is told of each
+    pivot before its elimination."""
     free_rows, free_cols = list(rows), list(dependent)
     used: list[tuple[str, str]] = []
     for _ in range(len(dependent)):
@@ -103,6 +104,8 @@ def eliminate(blocks: dict, rows, cols, dependent, prefs, algebra):
         free_rows.remove(h)
         free_cols.remove(v)
         used.append(pivot)
+        if progress is not None:
+            progress(len(used), len(dependent), pivot)
         apply_delta = algebra.left_inverse(blocks[h, v])  # step (i): M^2_hh(Delta)
         for j in cols:
             if blocks[h, j] is not None and j != v:

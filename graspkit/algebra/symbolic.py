@@ -115,10 +115,43 @@ class SymbolicCanonical:
     actuation: tuple[str, ...] = ()
 
     def text(self, *, latex: bool = False) -> dict:
+        """Every block written out in full: {"W": {x: text}, "R": {x: text}}."""
         import sympy as sp
 
         show = sp.latex if latex else sp.sstr
         return {"W": {k: show(v) for k, v in self.W.items()}, "R": {k: show(v) for k, v in self.R.items()}}
+
+    def shared_expressions(self) -> tuple[list, dict, dict]:
+        """(definitions [(X_i, expression)], W, R): the blocks in terms of their common
+        sub-expressions, each named once (X1, X2, ...; a bare transpose is not named)."""
+        import sympy as sp
+
+        keys = [("W", k) for k in self.W] + [("R", k) for k in self.R]
+        exprs = [self.W[k] if t == "W" else self.R[k] for t, k in keys]
+        pairs, reduced = sp.cse(exprs, symbols=(sp.Symbol(f"_cse{i}") for i in range(1, 10_000)))
+        trivial, define = {}, []
+        for sym, expr in pairs:  # a name for G.T buys nothing: put the transposes back
+            expr = expr.xreplace(trivial)
+            if isinstance(expr, (sp.Transpose, sp.MatrixSymbol)):
+                trivial[sym] = expr
+            else:
+                define.append((sym, expr))
+        renumber = {old: (sp.MatrixSymbol(f"X{i}", *old.shape) if isinstance(old, sp.MatrixExpr) else sp.Symbol(f"X{i}"))
+                    for i, (old, _) in enumerate(define, start=1)}
+        defs = [(renumber[sym], expr.xreplace(trivial).xreplace(renumber)) for sym, expr in define]
+        out = {"W": {}, "R": {}}
+        for (t, k), expr in zip(keys, reduced):
+            out[t][k] = expr.xreplace(trivial).xreplace(renumber)
+        return defs, out["W"], out["R"]
+
+    def shared(self, *, latex: bool = False) -> dict:
+        """:meth:`shared_expressions` as text: {"define": {name: text}, "W": {...}, "R": {...}}."""
+        import sympy as sp
+
+        show = sp.latex if latex else sp.sstr
+        defs, W, R = self.shared_expressions()
+        return {"define": {str(k): show(v) for k, v in defs}, "W": {k: show(v) for k, v in W.items()},
+                "R": {k: show(v) for k, v in R.items()}}
 
     @property
     def controllable_internal_forces(self):
@@ -131,9 +164,10 @@ class SymbolicCanonical:
         return (-self.W["u"]).doit()
 
 
-def symbolic_gerome_b(*, inputs=None, pivots=None, actuation_parts=None) -> SymbolicCanonical:
+def symbolic_gerome_b(*, inputs=None, pivots=None, actuation_parts=None, progress=None) -> SymbolicCanonical:
     """Algorithm 1 on the symbolic FGM of the actuation chain ``actuation_parts`` (default: the
-    soft synergy); the pivots follow Definition 1 (see the module doc)."""
+    soft synergy); the pivots follow Definition 1 (see the module doc). ``progress(line)`` hears
+    of each pivot as sympy works on it."""
     import sympy as sp
 
     act = actuation(actuation_parts) if actuation_parts is not None else actuation()
@@ -142,7 +176,8 @@ def symbolic_gerome_b(*, inputs=None, pivots=None, actuation_parts=None) -> Symb
     blocks = symbolic_fgm(act)
     dependent = tuple(v for v in act.variable_names if v not in inputs)
     prefs = tuple(pivots) if pivots is not None else pivot_order(act, inputs)
-    used = eliminate(blocks, act.equation_names, act.variable_names, dependent, prefs, SymbolicBlocks)
+    report = None if progress is None else (lambda k, n, pv: progress(f"symbolic GEROME-B: pivot {k}/{n} ({pv[0]}/{pv[1]})"))
+    used = eliminate(blocks, act.equation_names, act.variable_names, dependent, prefs, SymbolicBlocks, report)
     row_of = {v: e for e, v in used}
 
     def block(x, i):
