@@ -111,3 +111,18 @@ def test_all_four_conventions_agree_without_preload():
         for name in ("G", "J", "Qj", "Uj", "Ug"):
             np.testing.assert_allclose(getattr(r, name), getattr(results[0], name), atol=1e-12)
     assert np.all(results[0].Qj == 0)
+
+
+def test_contacts_of_a_convex_pair_against_the_closed_form():
+    """Capsules pressed on a disc's rim (MuJoCo's convex collider: a capsule-cylinder pair),
+    0.4 um apart: the closed form puts the contact points at x = +-(0.05 + 0.2e-6), y = 0, with
+    normals along x. Detection runs the collider at a tight tolerance and says what that changed."""
+    from graspkit import load_grasp
+
+    grasp = load_grasp(Path(__file__).parent / "scenes" / "disc_pinch.toml", progress=lambda s: None)
+    for c, sign in zip(grasp.contacts, (-1.0, 1.0)):
+        assert abs(c.point[0] - sign * 0.0500002) < 1e-12
+        assert abs(c.point[1]) < 1e-7  # along the rim: the collider's own accuracy here (noted)
+        assert np.allclose(c.normal, [-sign, 0, 0], atol=1e-9)
+        assert abs(c.distance - 4e-7) < 1e-12
+    assert any("ccd_tolerance" in n and "from those at its default" in n for n in grasp.notes)

@@ -18,6 +18,8 @@ __all__ = ["DetectedContact", "detect_contacts", "normal_stiffness", "pair_wrenc
 _OBJ = mujoco.mjtObj
 #: the detection margin graspkit accepts, as a fraction of the model's extent
 MAX_MARGIN = 0.05
+#: the convex collider's tolerance (times the model's extent) and iterations when detecting
+CCD_TOLERANCE, CCD_ITERATIONS = 1e-12, 1000
 
 
 @dataclass(frozen=True)
@@ -85,8 +87,12 @@ def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedCon
             f"({MAX_MARGIN * extent:.3g})")
     margin = m.geom_margin.copy()
     m.geom_margin[:] = np.maximum(margin, spec.contacts.margin)
+    tolerance, iterations = float(m.opt.ccd_tolerance), int(m.opt.ccd_iterations)
     try:
         d.qpos[:] = qpos
+        coarse = _points(m, d)  # MuJoCo's own tolerance, to say what the tight one changed
+        # the convex collider to (nearly) rounding: its default tolerance leaves points ~1e-7 off
+        m.opt.ccd_tolerance, m.opt.ccd_iterations = CCD_TOLERANCE * extent, max(iterations, CCD_ITERATIONS)
         mujoco.mj_fwdPosition(m, d)
         found, hand_hand, environment = [], 0, 0
         for c in d.contact[: d.ncon]:
@@ -118,9 +124,23 @@ def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedCon
             notes.append(f"contacts: {environment} contact(s) between the object and the environment excluded")
         if not found:
             raise SceneError(_no_contact_message(spec, m, d, obj_tree, moved))
+        fine = _points(m, d)
+        shift = max((float(np.linalg.norm(fine[k] - coarse[k])) for k in fine if k in coarse), default=0.0)
+        notes.append(f"contacts: points by MuJoCo's collider at ccd_tolerance {CCD_TOLERANCE * extent:.1e} "
+                     f"({shift:.1e} from those at its default {tolerance:g})")
     finally:
         m.geom_margin[:] = margin
+        m.opt.ccd_tolerance, m.opt.ccd_iterations = tolerance, iterations
     return _order(spec, m, found)
+
+
+def _points(m, d) -> dict:
+    """Contact points by geom pair after a position pass."""
+    mujoco.mj_fwdPosition(m, d)
+    out = {}
+    for c in d.contact[: d.ncon]:
+        out.setdefault((int(c.geom1), int(c.geom2)), np.array(c.pos))
+    return out
 
 
 def _no_contact_message(spec, m, d, obj_tree, moved) -> str:
