@@ -11,6 +11,7 @@
                              [--steps N] [--budget S] [--json] [--rrd FILE] [--png FILE] [--force]
     graspkit optimize FILE [--mu M] [--fmin F] [--fmax F] [--dw ..] [--method socp|barrier] [--json]
                            [--rrd FILE] [--png FILE] [--force] [--names graspkit|syngrasp]
+    graspkit quality FILE [--mu M] [--json] [--names graspkit|syngrasp]
     graspkit view FILE.rrd [--web] [--port P]
     graspkit render SPEC.toml -o FILE.png [--width W] [--height H] [--force]
     graspkit batch SPEC.toml CONFIGS.npz -o RESULTS.npz|.parquet [--workers N] [--force]
@@ -31,7 +32,7 @@ from collections.abc import Sequence
 
 from . import __version__
 from .algebra.linalg import DEFAULT_RTOL
-from .commands import cmd_optimize, cmd_steer
+from .commands import cmd_optimize, cmd_quality, cmd_steer
 from .commands import progress as _progress
 from .commands import refuse_existing as _refuse_existing
 from .errors import GraspkitError, InputError
@@ -163,6 +164,15 @@ def _parser() -> argparse.ArgumentParser:
     op.add_argument("--png", metavar="FILE", help="write a picture: friction cones, forces before and after")
     op.add_argument("--force", action="store_true", help="overwrite the recording or picture if it exists")
     op.add_argument("--names", choices=("graspkit", "syngrasp"), default="graspkit", help="array names of a matrix file")
+
+    ql = sub.add_parser("quality", help="quality indices, ellipsoids, grasp wrench space and classification",
+                        description="The quality measures of a grasp (graspkit.quality): from a spec, or from a matrix "
+                        "file's G and J (and S) alone, e.g. a SynGrasp .mat without stiffness.")
+    ql.add_argument("file", metavar="FILE", help="grasp spec (.toml) or matrix file (.npz, .mat)")
+    ql.add_argument("--mu", type=float, help="friction coefficient for the grasp wrench space (default: a spec's "
+                    "MJCF; a matrix file needs it)")
+    ql.add_argument("--json", action="store_true", help="print {quality, classification} as JSON")
+    ql.add_argument("--names", choices=("graspkit", "syngrasp"), default="graspkit", help="array names of a matrix file")
 
     vw = sub.add_parser("view", help="open a recording in the Rerun viewer")
     vw.add_argument("rrd", metavar="FILE.rrd")
@@ -389,7 +399,8 @@ def cmd_symbolic(args) -> int:
 
 
 COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate,
-            "animate": cmd_animate, "steer": cmd_steer, "optimize": cmd_optimize, "view": cmd_view, "render": cmd_render}
+            "animate": cmd_animate, "steer": cmd_steer, "optimize": cmd_optimize,
+            "quality": cmd_quality, "view": cmd_view, "render": cmd_render}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

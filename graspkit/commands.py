@@ -9,7 +9,7 @@ import sys
 
 from .errors import InputError
 
-__all__ = ["progress", "refuse_existing", "cmd_steer", "cmd_optimize", "optimum_report"]
+__all__ = ["progress", "refuse_existing", "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
 
 
 def progress(message: str) -> None:
@@ -130,3 +130,54 @@ def optimum_report(result, reference: str, dw) -> str:
     if result.cost is not None:
         lines.append(f"  SGVcost {result.cost:.6g}")
     return "\n".join(lines)
+
+
+def cmd_quality(args) -> int:
+    """The quality measures alone: from a spec, or from a matrix file's G and J (and S), no
+    stiffness needed; a file with the whole model gets the ellipsoids too."""
+    import numpy as np
+
+    from .errors import MatrixFileError
+    from .model.friction import cones_for
+    from .quality.classification import classify
+    from .quality.indices import quality_indices
+    from .quality.summary import GraspQuality
+    from .quality.wrench_space import wrench_space
+
+    if args.file.endswith(".toml"):
+        from .analysis import analyze
+        from .scene.grasp import load_grasp
+
+        grasp = load_grasp(args.file, progress=progress)
+        cones = grasp.friction_cones()
+        if args.mu is not None:
+            cones = dataclasses.replace(cones, mu=np.full(cones.mu.size, args.mu))
+        quality = analyze(grasp.model, quality=True, cones=cones).quality
+    else:
+        from .io.matrixfile import contact_normals, kinematic_arrays, load_matrix_file
+
+        arrays = kinematic_arrays(args.file, names=args.names)
+        G, J = arrays["G"], arrays["J"]
+        sizes = [int(c) for c in arrays.get("contact_sizes", [G.shape[1]])]
+        cones = None
+        if args.mu is not None:
+            cones = cones_for(G.shape[0], sizes, args.mu)
+            normals = contact_normals(args.file, len(sizes))
+            if normals is not None:
+                cones = dataclasses.replace(cones, normals=normals)
+        try:  # the whole model: every measure
+            from .analysis import analyze
+
+            quality = analyze(load_matrix_file(args.file, names=args.names), quality=True, cones=cones).quality
+        except MatrixFileError:  # G and J only: the kinematic measures
+            notes = ["the file holds no stiffness: the ellipsoids are not computed"]
+            if cones is None:
+                notes.append("the grasp wrench space needs friction coefficients: give --mu")
+            quality = GraspQuality(quality_indices(G, J), quality_indices(G, J @ arrays["S"]) if "S" in arrays else None,
+                                   {}, wrench_space(G, cones) if cones is not None else None, classify(G, J),
+                                   tuple(notes))
+    if args.json:
+        print(json.dumps({"quality": quality.to_dict(), "classification": quality.classification.to_dict()}, indent=1))
+    else:
+        print("\n".join(quality.report_lines()))
+    return 0

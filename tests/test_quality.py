@@ -202,3 +202,27 @@ def test_wrench_space_refuses_bad_settings():
         wrench_space(G, cones, norm="L2")
     with pytest.raises(InputError, match="torque scale"):
         wrench_space(G, cones, length=-1.0)
+
+
+def test_quality_command_needs_only_g_and_j(tmp_path, capsys):
+    """A SynGrasp struct file with G and J alone (no stiffness) still gets every kinematic
+    measure, the indices equal to SynGrasp's formulas."""
+    import scipy.io
+
+    rng = np.random.default_rng(5)
+    G, J, S = rng.normal(size=(6, 12)), rng.normal(size=(12, 10)), rng.normal(size=(10, 3))
+    path = tmp_path / "grasp.mat"
+    scipy.io.savemat(path, {"hand": {"J": J, "S": S, "type": "Paradigmatic"}, "object": {"G": G}})
+    assert main(["quality", str(path), "--names", "syngrasp", "--json", "--mu", "0.5"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    q = doc["quality"]
+    HO = np.linalg.pinv(G).T @ J
+    assert np.isclose(q["min_singular_value_G"], np.linalg.svd(G, compute_uv=False)[-1], rtol=1e-12)
+    assert np.isclose(q["manipulability_ellipsoid_volume"], np.sqrt(np.linalg.det(HO @ HO.T)), rtol=1e-8)
+    # 3 synergies move 3 of the object's 6 directions: H_O H_O^T is singular, as SynGrasp's eigs(.., 'sm') says
+    assert q["synergy_space"]["distance_singular_configuration"] == 0.0
+    assert q["gws"] is not None and set(doc["classification"]) == {"graspable", "indeterminate", "defective",
+                                                                    "redundant", "hyperstatic"}
+    assert any("no stiffness" in n for n in q["notes"])
+    assert main(["quality", str(MODELS / "seed_power_grasp.toml")]) == 0
+    assert "grasp wrench space" in capsys.readouterr().out

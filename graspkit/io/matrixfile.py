@@ -30,7 +30,7 @@ from ..errors import InputError, MatrixFileError
 from ..model.actuation import actuation
 from ..model.grasp_model import GraspModel
 
-__all__ = ["REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
+__all__ = ["kinematic_arrays", "REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
 
 REQUIRED = ("G", "J", "Kc", "Kq", "Ks")
 OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes", "R", "Kt", "Ke", "actuation")
@@ -141,6 +141,25 @@ def _stiffness_value(array: np.ndarray):
     if array.ndim == 2 and min(array.shape) == 1:
         return array.ravel()
     return array
+
+
+def kinematic_arrays(path: str | Path, *, names: str = "graspkit") -> dict[str, np.ndarray]:
+    """G, J and, when the file holds them, S and contact_sizes, by graspkit's names: what the
+    kinematic quality measures need (no stiffness)."""
+    path = Path(path)
+    if names not in NAME_SETS:
+        raise MatrixFileError(f"names {names!r} is unknown; expected one of {', '.join(NAME_SETS)}")
+    mapping = NAME_SETS[names]
+    raw = read_arrays(path)
+    out = {mapping[k]: np.asarray(v, dtype=float) for k, v in raw.items() if mapping.get(k) in ("G", "J", "S", "contact_sizes")}
+    missing = [n for n in ("G", "J") if n not in out]
+    if missing:
+        raise MatrixFileError(f"{path}: missing array(s) {', '.join(missing)} (found: {', '.join(sorted(raw)) or 'none'})")
+    if out["G"].ndim != 2 or out["J"].ndim != 2 or out["G"].shape[1] != out["J"].shape[0]:
+        raise MatrixFileError(f"{path}: G {out['G'].shape} and J {out['J'].shape} must be matrices with G's columns = J's rows")
+    if names == "syngrasp" and "contact_sizes" not in out and out["G"].shape[0] == 6 and out["G"].shape[1] % 3 == 0:
+        out["contact_sizes"] = np.full(out["G"].shape[1] // 3, 3)
+    return out
 
 
 def load_matrix_file(path: str | Path, *, names: str = "graspkit", warn=None) -> GraspModel:
