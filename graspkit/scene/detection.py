@@ -124,7 +124,7 @@ def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedCon
             notes.append(f"contacts: {environment} contact(s) between the object and the environment excluded")
         if not found:
             raise SceneError(_no_contact_message(spec, m, d, obj_tree, moved))
-        fine = _points(m, d)
+        fine = _points(m, d, evaluate=False)  # the detection pass's own contacts
         shift = max((float(np.linalg.norm(fine[k] - coarse[k])) for k in fine if k in coarse), default=0.0)
         notes.append(f"contacts: points by MuJoCo's collider at ccd_tolerance {CCD_TOLERANCE * extent:.1e} "
                      f"({shift:.1e} from those at its default {tolerance:g})")
@@ -134,9 +134,10 @@ def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedCon
     return _order(spec, m, found)
 
 
-def _points(m, d) -> dict:
-    """Contact points by geom pair after a position pass."""
-    mujoco.mj_fwdPosition(m, d)
+def _points(m, d, *, evaluate: bool = True) -> dict:
+    """Contact points by geom pair (after a position pass, unless ``evaluate`` is False)."""
+    if evaluate:
+        mujoco.mj_fwdPosition(m, d)
     out = {}
     for c in d.contact[: d.ncon]:
         out.setdefault((int(c.geom1), int(c.geom2)), np.array(c.pos))
