@@ -127,17 +127,17 @@ class Grasp:
 
 
 def load_grasp(spec: GraspSpec | str | Path, *, progress: Callable[[str], None] | None = None, qpos=None,
-               model=None) -> Grasp:
+               model=None, template=None) -> Grasp:
     """Extract the grasp model that ``spec`` (a :class:`GraspSpec` or a TOML path) describes.
 
-    ``qpos`` replaces the spec's reference configuration (see :func:`graspkit.scene.scene.load_scene`)."""
+    ``qpos``, ``model`` and ``template`` as in :func:`graspkit.scene.scene.load_scene`."""
     spec = spec if isinstance(spec, GraspSpec) else load_spec(spec)
     with one_blas_thread():
-        return _load(spec, progress, qpos, model)
+        return _load(spec, progress, qpos, model, template)
 
 
-def _load(spec: GraspSpec, progress, qpos, model) -> Grasp:
-    scene = load_scene(spec, progress=progress, qpos=qpos, model=model)
+def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
+    scene = load_scene(spec, progress=progress, qpos=qpos, model=model, template=template)
     m, d = scene.model, scene.data
     notes = list(scene.notes)
     models = _contact_models(spec, scene)

@@ -31,7 +31,8 @@ from .mjcf import mj_name as _name
 from .mjcf import subtree as _subtree
 from .spec import GraspSpec
 
-__all__ = ["Scene", "load_scene", "CHAIN_AXES"]
+__all__ = ["Scene", "load_scene", "CHAIN_AXES", "placement", "analysis_model", "object_body",
+           "reference_qpos"]
 
 _OBJ = mujoco.mjtObj
 CHAIN_AXES = {
@@ -83,16 +84,17 @@ class Scene:
 
 
 def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None, qpos=None,
-               model: mujoco.MjModel | None = None) -> Scene:
+               model: mujoco.MjModel | None = None, template=None) -> Scene:
     """Compile the spec's MJCF, reach the reference, build the analysis model, detect contacts.
 
     ``qpos`` (the MJCF's nq values) replaces the spec's reference configuration; ``model`` reuses
-    an MJCF already compiled (batches)."""
+    an MJCF already compiled; ``template`` (a :class:`graspkit.scene.template.SceneTemplate`)
+    reuses its analysis model too, moving the object in place (batches: the scene is valid
+    until the template's next one)."""
+    if template is not None:
+        model = template.source_model
     m = model if model is not None else compile_mjcf(spec.mjcf)
-    bodies = [_name(m, _OBJ.mjOBJ_BODY, b, "body") for b in range(1, m.nbody)]
-    obj = mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, spec.object)
-    if obj <= 0:
-        raise SceneError(f"{spec.path}: object {spec.object!r} is not a body of {spec.mjcf.name}; the bodies are {', '.join(bodies)}")
+    obj = object_body(spec, m)
     obj_tree = _subtree(m, obj)
     obj_joints = [j for j in range(m.njnt) if m.jnt_bodyid[j] == obj]
     if not obj_joints:
@@ -111,14 +113,21 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
         _reach_reference(spec, m, d, notes, progress)
     else:
         qpos = np.asarray(qpos, dtype=float).ravel()
-        if qpos.size != m.nq or not np.all(np.isfinite(qpos)):
-            raise SceneError(f"{spec.path}: a configuration needs {m.nq} finite qpos values (the MJCF's nq); got {qpos.size}")
+        if qpos.size != m.nq:
+            raise SceneError(f"{spec.path}: a configuration needs {m.nq} qpos values (the MJCF's nq); got {qpos.size}")
+        if not np.all(np.isfinite(qpos)):
+            bad = [int(i) for i in np.flatnonzero(~np.isfinite(qpos))]
+            raise SceneError(f"{spec.path}: a configuration has non-finite qpos values at {bad[:8]}; expected finite numbers")
         d.qpos[:] = qpos
-        notes.append("reference: given configuration")
+        _apply_ctrl(spec, m, d)  # the actuators push as at the reference (the preload is measured here)
+        notes.append("reference: given configuration" + (" with reference.ctrl" if spec.reference.ctrl else ""))
     mujoco.mj_forward(m, d)
 
-    am, chain, mjspec = _analysis_model(spec, m, d, obj)
-    ad = mujoco.MjData(am)
+    if template is None:
+        am, chain, mjspec = analysis_model(spec, spec.object, placement(spec, m, d, obj))
+        ad = mujoco.MjData(am)
+    else:
+        am, ad, chain, mjspec = template.place(placement(spec, m, d, obj))
     new_other = [j for j in range(am.njnt) if j not in chain]
     if len(new_other) != len(other_joints):  # pragma: no cover - MjSpec keeps the other joints
         raise SceneError(f"{spec.mjcf}: the analysis model lost joints; please report this")
@@ -134,6 +143,15 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     scene = Scene(spec, m, d, am, ad, obj, hand_new, tuple(chain), qpos, contacts, notes, mjspec)
     scene.reset()
     return scene
+
+
+def object_body(spec, m) -> int:
+    """The id of the spec's object body in ``m``; a :class:`SceneError` naming the bodies if none."""
+    obj = mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, spec.object)
+    if obj <= 0:
+        bodies = [_name(m, _OBJ.mjOBJ_BODY, b, "body") for b in range(1, m.nbody)]
+        raise SceneError(f"{spec.path}: object {spec.object!r} is not a body of {spec.mjcf.name}; the bodies are {', '.join(bodies)}")
+    return obj
 
 
 def _check_object_is_free(spec, m, obj, obj_tree, obj_joints, hand) -> None:
@@ -205,6 +223,25 @@ def _keyframe(spec, m, name) -> int:
     return k
 
 
+def reference_qpos(spec: GraspSpec, m: mujoco.MjModel, progress: Callable[[str], None] | None = None) -> np.ndarray:
+    """The source model's qpos at the spec's reference (its keyframe, qpos0, or settled)."""
+    d = mujoco.MjData(m)
+    _reach_reference(spec, m, d, [], progress)
+    return d.qpos.copy()
+
+
+def _apply_ctrl(spec, m, d) -> None:
+    """The reference's actuator controls (``reference.ctrl``) into ``d``."""
+    actuators = [_name(m, _OBJ.mjOBJ_ACTUATOR, i, "actuator") for i in range(m.nu)]
+    for name, value in spec.reference.ctrl.items():
+        a = mujoco.mj_name2id(m, _OBJ.mjOBJ_ACTUATOR, name)
+        if a < 0:
+            raise SceneError(
+                f"{spec.path}: reference.ctrl: {name!r} is not an actuator; the actuators are {', '.join(actuators) or 'none'}"
+            )
+        d.ctrl[a] = value
+
+
 def _reach_reference(spec, m, d, notes, progress) -> None:
     ref = spec.reference
     if ref.keyframe is not None:
@@ -214,14 +251,7 @@ def _reach_reference(spec, m, d, notes, progress) -> None:
     if ref.source != "settle":
         notes.append(f"reference: {ref.source}" + (f" {ref.keyframe!r}" if ref.source == "keyframe" else ""))
         return
-    actuators = [_name(m, _OBJ.mjOBJ_ACTUATOR, i, "actuator") for i in range(m.nu)]
-    for name, value in ref.ctrl.items():
-        a = mujoco.mj_name2id(m, _OBJ.mjOBJ_ACTUATOR, name)
-        if a < 0:
-            raise SceneError(
-                f"{spec.path}: reference.ctrl: {name!r} is not an actuator; the actuators are {', '.join(actuators) or 'none'}"
-            )
-        d.ctrl[a] = value
+    _apply_ctrl(spec, m, d)
     report = progress or (lambda s: print(s, file=sys.stderr))
     steps = int(np.ceil(ref.duration / m.opt.timestep))
     every = max(1, steps // 10)
@@ -244,30 +274,40 @@ def _reach_reference(spec, m, d, notes, progress) -> None:
     notes.append(f"reference: settled in {d.time:.3f} s (max |qvel| {vmax:.1e})")
 
 
-def _analysis_model(spec, m, d, obj) -> tuple[mujoco.MjModel, list[int], mujoco.MjSpec]:
+def placement(spec, m, d, obj) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Where the analysis model puts the object for the state ``d`` of the source model: its
+    body's position and quaternion in its parent's frame, and the chain's axes (world axes) in
+    the body's frame."""
+    parent = m.body_parentid[obj]
+    Rp = d.xmat[parent].reshape(3, 3)
+    Ro = d.xmat[obj].reshape(3, 3)
+    pos = Rp.T @ (d.xpos[obj] - d.xpos[parent])
+    qinv, quat = np.zeros(4), np.zeros(4)
+    mujoco.mju_negQuat(qinv, d.xquat[parent])
+    mujoco.mju_mulQuat(quat, qinv, d.xquat[obj])
+    return pos, quat, [Ro.T @ np.eye(3)[axis] for _, _, axis in CHAIN_AXES[spec.planar]]
+
+
+def analysis_model(spec, obj_name: str, place) -> tuple[mujoco.MjModel, list[int], mujoco.MjSpec]:
+    """The MJCF with the object's joints replaced by the virtual chain, the object placed at
+    ``place`` (:func:`placement`), compiled."""
+    pos, quat, axes = place
     s = load_mjspec(spec.mjcf)
-    body = s.body(spec.object)
+    body = s.body(obj_name)
     for joint in list(body.joints):
         s.delete(joint)
     for key in list(s.keys):
         s.delete(key)
-    parent = m.body_parentid[obj]
-    Rp = d.xmat[parent].reshape(3, 3)
-    Ro = d.xmat[obj].reshape(3, 3)
-    body.pos = Rp.T @ (d.xpos[obj] - d.xpos[parent])
-    qinv = np.zeros(4)
-    mujoco.mju_negQuat(qinv, d.xquat[parent])
-    quat = np.zeros(4)
-    mujoco.mju_mulQuat(quat, qinv, d.xquat[obj])
+    body.pos = pos
     body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
     body.quat = quat
     names = []
-    for label, kind, axis in CHAIN_AXES[spec.planar]:
+    for (label, kind, _), axis in zip(CHAIN_AXES[spec.planar], axes):
         name = f"graspkit_u{label}"
         j = body.add_joint(
             name=name,
             type=mujoco.mjtJoint.mjJNT_SLIDE if kind == "slide" else mujoco.mjtJoint.mjJNT_HINGE,
-            axis=Ro.T @ np.eye(3)[axis],
+            axis=axis,
             pos=[0, 0, 0],
         )
         j.stiffness = [0.0, 0.0, 0.0] if np.ndim(j.stiffness) else 0.0
