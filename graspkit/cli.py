@@ -32,7 +32,7 @@ from collections.abc import Sequence
 
 from . import __version__
 from .algebra.linalg import DEFAULT_RTOL
-from .commands import cmd_optimize, cmd_quality, cmd_steer
+from .commands import cmd_batch, cmd_optimize, cmd_quality, cmd_steer
 from .commands import progress as _progress
 from .commands import refuse_existing as _refuse_existing
 from .errors import GraspkitError, InputError
@@ -187,14 +187,25 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--height", type=int, default=720)
     r.add_argument("--force", action="store_true", help="overwrite FILE.png if it exists")
 
-    b = sub.add_parser("batch", help="analyze many configurations of a spec in parallel",
-                       description="Analyze every configuration (rows of qpos in CONFIGS.npz) of a spec's scene in "
-                       "parallel over local processes; writes one row of results per configuration.")
-    b.add_argument("spec", metavar="SPEC.toml")
-    b.add_argument("configs", metavar="CONFIGS.npz", help="an .npz holding qpos (N x nq of the MJCF)")
-    b.add_argument("-o", "--output", required=True, metavar="RESULTS", help="results file (.npz or .parquet)")
-    b.add_argument("--workers", type=int, default=None, help="processes (default: the machine's cores)")
-    b.add_argument("--force", action="store_true", help="overwrite the results file if it exists")
+    b = sub.add_parser("batch", help="analyze many grasps (specs x configurations) locally or on a Ray cluster",
+                       description="Analyze every configuration of every spec of INPUT (a spec with its CONFIGS file, "
+                       "a folder of specs with their configurations beside them, or a list file); one row of results "
+                       "per grasp, streamed to RESULTS. The README's 'Batches' section has the formats and the columns.")
+    b.add_argument("input", metavar="INPUT", help="SPEC.toml, a folder of specs, or a list file (.txt)")
+    b.add_argument("configs", metavar="CONFIGS", nargs="?", default=None,
+                   help="the spec's configurations (.npz qpos/object_pose, .csv or .parquet by joint name); "
+                   "default: its reference alone")
+    b.add_argument("-o", "--output", required=True, metavar="RESULTS", help="results file (.parquet or .npz)")
+    b.add_argument("--engine", default="local", help="local (a process pool, the default) or ray")
+    b.add_argument("--address", default=None, help="a Ray cluster to join (ray start --head); default: Ray starts "
+                   "a local one")
+    b.add_argument("--workers", type=int, default=None, help="processes or actors (default: the cores)")
+    b.add_argument("--quality", action="store_true", help="add the quality indices to every row")
+    b.add_argument("--resume", action="store_true", help="continue RESULTS: skip the rows already in it")
+    b.add_argument("--force", action="store_true", help="overwrite RESULTS if it exists (start over)")
+    b.add_argument("--chunk", type=int, default=None, help="rows per chunk (default: from the measured overhead)")
+    b.add_argument("--row-budget", type=float, default=60.0, metavar="SECONDS",
+                   help="wall-clock limit of one row (default 60)")
 
     y = sub.add_parser("symbolic", help="the cFGM blocks in symbolic form (GEROME-B on block symbols)",
                        description="Run GEROME-B (Algorithm 1) on the FGM's block symbols and print every W and R "
@@ -355,18 +366,6 @@ def cmd_render(args) -> int:
     return 0
 
 
-def cmd_batch(args) -> int:
-    from .batch import read_configs, run_batch, write_results
-
-    _refuse_existing(args.output, args.force)
-    qpos = read_configs(args.configs)
-    results, rate = run_batch(args.spec, qpos, workers=args.workers, progress=_progress)
-    write_results(args.output, results, force=args.force)
-    failed = sum(1 for r in results if r["error"])
-    _progress(f"wrote {args.output}: {len(results)} configurations ({failed} failed), {rate:.1f} grasps/s")
-    return 0
-
-
 def cmd_symbolic(args) -> int:
     from .algebra.symbolic import symbolic_gerome_b
 
@@ -424,6 +423,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print("graspkit: error: this needs sympy (pip install 'graspkit[symbolic]')", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("graspkit: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # e.g. piped into head: stop quietly
         sys.stdout = open(os.devnull, "w")
         return 0

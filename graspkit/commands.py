@@ -9,7 +9,7 @@ import sys
 
 from .errors import InputError
 
-__all__ = ["progress", "refuse_existing", "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
+__all__ = ["progress", "refuse_existing", "cmd_batch", "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
 
 
 def progress(message: str) -> None:
@@ -22,6 +22,34 @@ def refuse_existing(path, force: bool) -> None:
 
     if path and Path(path).exists() and not force:
         raise InputError(f"{path} exists; refusing to overwrite it (pass --force)")
+
+
+def cmd_batch(args) -> int:
+    import signal
+
+    from .batch import run_batch
+
+    def stop(signum, frame):  # SIGTERM as Ctrl-C: the finished rows are written
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        report = run_batch(args.input, args.configs, output=args.output, engine=args.engine, workers=args.workers,
+                           address=args.address, quality=args.quality, resume=args.resume, force=args.force,
+                           chunk=args.chunk, row_budget=args.row_budget, progress=progress)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    progress(report.summary())
+    kept = f" ({report.skipped} from the earlier run kept)" if report.skipped else ""
+    if report.interrupted:
+        progress(f"interrupted: wrote {args.output} with the {report.done} rows finished{kept}; "
+                 f"{report.total - report.skipped - report.done} left (--resume continues)")
+        return 130
+    progress(f"wrote {args.output}: {report.done} rows ({report.failed} failed){kept}, {report.rate:.1f} grasps/s")
+    if report.done and report.failed == report.done:
+        progress("error: every row failed (the 'error' column says why)")
+        return 1
+    return 0
 
 
 def cmd_steer(args) -> int:

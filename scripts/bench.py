@@ -13,8 +13,10 @@ installed, the Shadow hand):
 - graspkit_s: graspkit's full analysis: extraction with the derivative terms, the FGM, its
   canonical form and the solution-space decomposition (scene loading and settling excluded);
 - ratio = graspkit_s / floor_s. Times are the minimum over ``--repeat`` runs;
-- grasps_per_s: ``graspkit batch`` throughput on ``--batch`` small perturbations of the
-  reference (contacts re-detected for each), over all local cores;
+- batch: ``graspkit batch`` throughput on ``--batch`` small perturbations of the reference
+  (contacts re-detected for each) per engine (local, and ray when installed, on one local
+  cluster of 2 CPUs) with 1 and 2 workers: grasps/s per core, the engine's round trip per chunk,
+  the median chunk; grasps_per_s is the local engine's per core with 2 workers;
 - threads: the BLAS libraries and their thread counts outside graspkit's calls (graspkit runs its
   small dense algebra on one BLAS thread, graspkit._threads; floor and analysis are timed so);
 - replay_springs_s, replay_statics_s: one validation replay of the first reference-input
@@ -117,12 +119,34 @@ def replays(grasp, repeat: int) -> tuple[float, float]:
     return t_springs, t_statics
 
 
+def batches(spec, qpos, engines) -> dict:
+    """grasps/s per core of ``graspkit batch`` for each engine with 1 and 2 workers, and each
+    engine's round trip per chunk (engine start-up excluded; the workers' first rows, which
+    compile the analysis model, included)."""
+    out = {}
+    for engine in engines:
+        out[engine] = {}
+        for workers in (1, 2):
+            r = run_batch(spec, qpos, engine=engine, workers=workers)
+            out[engine][str(workers)] = {"grasps_per_s_per_core": r.rate / workers, "overhead_per_chunk_s": r.overhead,
+                                         "chunk_rows": float(np.median(r.chunk_rows)), "row_s": r.row_seconds}
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=20)
-    parser.add_argument("--batch", type=int, default=32, help="configurations for the batch throughput (0: skip)")
+    parser.add_argument("--batch", type=int, default=200, help="configurations for the batch throughput (0: skip)")
     args = parser.parse_args()
+    engines = ["local"]
+    if args.batch and importlib.util.find_spec("ray") is not None:
+        import logging
+
+        import ray
+
+        ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False)
+        engines.append("ray")  # one local cluster for every Ray measurement
     results = {}
     for name, spec in CASES.items():
         if "shadow" in name and importlib.util.find_spec("gymnasium_robotics") is None:
@@ -142,13 +166,19 @@ def main() -> int:
             qpos = np.tile(grasp.scene.source_data.qpos, (args.batch, 1))
             hand = grasp.scene.source_model.jnt_qposadr[[grasp.scene.source_model.joint(j).id for j in grasp.joints]]
             qpos[:, hand] += rng.normal(scale=1e-4, size=(args.batch, hand.size))
-            _, rate = run_batch(spec, qpos)
+            results[name]["batch"] = batches(spec, qpos, engines)
+            rate = results[name]["batch"]["local"]["2"]["grasps_per_s_per_core"]
             results[name]["grasps_per_s"] = rate
         if not args.json:
             print(f"{name:28s} floor {f * 1e3:8.3f} ms   graspkit {g * 1e3:8.3f} ms   ratio {g / f:6.2f}   "
-                  + (f"batch {rate:7.1f} grasps/s   " if rate else "")
+                  + (f"batch {rate:7.1f} grasps/s/core   " if rate else "")
                   + f"replay springs {t_springs * 1e3:7.1f} ms, statics {t_statics * 1e3:6.2f} ms   "
                   + f"({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {results[name]['fgm']})")
+        if args.batch and not args.json:
+            for engine, by in results[name]["batch"].items():
+                print(f"{'':28s} batch {engine:5s} " + "   ".join(
+                    f"{w} worker(s) {b['grasps_per_s_per_core']:6.1f} grasps/s/core (chunks of {b['chunk_rows']:g}, "
+                    f"round trip {b['overhead_per_chunk_s'] * 1e3:.2f} ms)" for w, b in by.items()))
     threads = blas_threads()
     if args.json:
         print(json.dumps({"cases": results, "threads": threads}, indent=1))

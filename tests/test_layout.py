@@ -18,6 +18,7 @@ ALLOWED = {
     "scene": {"model", "algebra"},
     "sim": {"model", "algebra", "scene"},
     "io": {"model", "algebra", "scene", "sim"},
+    "batch": {"model", "algebra", "quality", "scene", "sim", "io", "analysis"},  # on top: drives the whole analysis
 }
 #: modules every stage may import: the exception hierarchy, the lazy re-export helper, BLAS threads
 BASE = {"errors", "_lazy", "_threads"}
@@ -98,6 +99,7 @@ def test_every_stage_folder_is_a_known_stage():
         (("algebra", "fgm"), "from graspkit.scene.grasp import Grasp\n", "the algebra stage imports graspkit.scene"),
         (("sim", "springs"), "from .. import cli\n", "imports graspkit.cli"),
         (("analysis",), "from .cli import main\n", "imports graspkit.cli"),
+        (("batch", "run"), "from ..commands import cmd_batch\n", "the batch stage imports graspkit.commands"),
     ],
 )
 def test_a_forbidden_import_is_caught(tmp_path, module, source, expected):

@@ -1,0 +1,194 @@
+"""Batch results: one row per grasp, streamed to Parquet as chunks finish, or kept for ``.npz``.
+
+The columns (:func:`schema`):
+
+| column | type | meaning |
+|---|---|---|
+| ``spec`` | string | the spec, by its path relative to the batch input |
+| ``config`` | int64 | the row's index in the spec's configurations |
+| ``contacts`` | int32 | contacts detected |
+| ``fgm_rows``, ``fgm_cols``, ``rank`` | int32 | the FGM's shape and rank |
+| ``condition_number`` | float64 | cond(Phi_d*) of the canonical form |
+| ``solution_space_dim`` | int32 | dimension of the FGM's null space |
+| ``dim_<subspace>`` | int32 | each subspace of Sec. 4 (internal, pure_squeeze, ...) |
+| ``grasp_compliance`` | list<float64> | the grasp compliance matrix, row-major (#w x #w) |
+| ``quality_*``, ``gws_*``, ``force_closure``, ``class_*`` | float64 / bool | with ``--quality``: SynGrasp's indices, the grasp wrench space, SoftGrasp's classes |
+| ``error`` | string | why the row failed; empty when it did not |
+| ``seconds`` | float64 | the row's analysis time in its worker |
+| ``worker`` | string | host:pid of the worker that analyzed it |
+
+A failed row has nulls (NaN in ``.npz``) in every result column. Parquet rows are in the order
+they finished; ``(spec, config)`` identifies a row. Nothing is written to the output path until
+the run ends (or is interrupted): the rows go to a temporary file beside it, which replaces it
+then; a resumed run copies the rows it keeps first.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.atomic import atomic_path, check_writable
+
+__all__ = ["schema_columns", "ResultWriter", "read_done", "OUTPUT_SUFFIXES"]
+
+OUTPUT_SUFFIXES = (".parquet", ".npz")
+SUBSPACES = ("internal", "pure_squeeze", "spurious_squeeze", "kinematic_grasp", "external_structural", "redundant_motions")
+CLASSES = ("graspable", "indeterminate", "defective", "redundant", "hyperstatic")
+
+
+def schema_columns(quality: bool) -> list[tuple[str, str]]:
+    """(name, type) of every column, in order; types are pyarrow's names."""
+    from ..quality.indices import QualityIndices
+
+    cols = [("spec", "string"), ("config", "int64"), ("contacts", "int32"), ("fgm_rows", "int32"),
+            ("fgm_cols", "int32"), ("rank", "int32"), ("condition_number", "float64"), ("solution_space_dim", "int32")]
+    cols += [(f"dim_{s}", "int32") for s in SUBSPACES]
+    cols += [("grasp_compliance", "list<float64>")]
+    if quality:
+        cols += [(f"quality_{f.name}", "float64") for f in fields(QualityIndices)]
+        cols += [("gws_epsilon", "float64"), ("gws_volume", "float64"), ("force_closure", "bool")]
+        cols += [(f"class_{c}", "bool") for c in CLASSES]
+    return cols + [("error", "string"), ("seconds", "float64"), ("worker", "string")]
+
+
+def _arrow_schema(quality: bool):
+    import pyarrow as pa
+
+    kinds = {"string": pa.string(), "int64": pa.int64(), "int32": pa.int32(), "float64": pa.float64(),
+             "bool": pa.bool_(), "list<float64>": pa.list_(pa.float64())}
+    return pa.schema([(name, kinds[t]) for name, t in schema_columns(quality)])
+
+
+def check_output(path: str | Path, *, force: bool, resume: bool) -> Path:
+    """Refuse a results path before any work: its suffix, its folder, an existing file."""
+    path = Path(path)
+    if path.suffix not in OUTPUT_SUFFIXES:
+        raise InputError(f"{path}: results are written as {' or '.join(OUTPUT_SUFFIXES)}; got {path.suffix or 'no suffix'!r}")
+    check_writable(path)
+    if force and resume:
+        raise InputError("--force and --resume contradict each other: --force starts over, --resume keeps the rows")
+    if path.exists() and not (force or resume):
+        raise InputError(f"{path} exists; refusing to overwrite it (--resume continues it, --force starts over)")
+    if path.suffix == ".parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ModuleNotFoundError:
+            raise InputError(f"{path}: writing Parquet needs pyarrow (pip install pyarrow), or write .npz") from None
+    return path
+
+
+def read_done(path: Path, quality: bool) -> list[dict]:
+    """The rows of an earlier run's results (for ``--resume``), checked against this run's columns."""
+    if not path.exists():
+        return []
+    names = [n for n, _ in schema_columns(quality)]
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path)
+        except Exception as exc:
+            raise InputError(f"{path}: cannot resume: not a readable Parquet file ({str(exc).splitlines()[0]})") from None
+        found = table.column_names
+        rows = table.to_pylist() if found == names else None
+    else:
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                found = list(data.files)
+                cols = {k: data[k] for k in found}
+        except (ValueError, OSError, EOFError) as exc:
+            raise InputError(f"{path}: cannot resume: not a readable .npz archive ({exc})") from None
+        rows = None
+        if sorted(found) == sorted(names):
+            rows = [{k: _from_npz(k, cols[k][i]) for k in names} for i in range(len(cols["config"]))]
+    if rows is None:
+        raise InputError(f"{path}: cannot resume: its columns differ from this run's (written with{'out' if quality else ''} "
+                         "--quality, or by another graspkit); use another output or --force")
+    return rows
+
+
+def _from_npz(key: str, value):
+    if key in ("spec", "error", "worker"):
+        return str(value)
+    if key == "grasp_compliance":
+        return None if np.all(np.isnan(value)) else [float(x) for x in value]
+    return None if np.isnan(value) else value.item()
+
+
+class ResultWriter:
+    """Rows in, a results file out: Parquet row groups as they come (every ``group_rows`` rows or
+    ``group_seconds``), or ``.npz`` at the end; ``close`` puts the file in place."""
+
+    def __init__(self, path: Path, *, quality: bool, keep: list[dict] = (), group_rows: int = 1024,
+                 group_seconds: float = 10.0):
+        self.path, self.quality = Path(path), quality
+        self.names = [n for n, _ in schema_columns(quality)]
+        self.rows: list[dict] = []
+        self.count = 0
+        self.group_rows, self.group_seconds = group_rows, group_seconds
+        self._atomic = atomic_path(self.path)
+        self._tmp = self._atomic.__enter__()
+        self._writer, self._last = None, time.monotonic()
+        if self.path.suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            self._writer = pq.ParquetWriter(self._tmp, _arrow_schema(quality))
+        self.add(list(keep))
+        self.flush()
+
+    def add(self, rows: list[dict]) -> None:
+        self.rows.extend({k: r.get(k) for k in self.names} for r in rows)
+        self.count += len(rows)
+        if self._writer is not None and (len(self.rows) >= self.group_rows
+                                         or time.monotonic() - self._last > self.group_seconds):
+            self.flush()
+
+    def flush(self) -> None:
+        if self._writer is None or not self.rows:
+            return
+        import pyarrow as pa
+
+        self._writer.write_table(pa.Table.from_pylist(self.rows, schema=self._writer.schema))
+        self.rows, self._last = [], time.monotonic()
+
+    def close(self) -> Path:
+        """Finish the file and put it at its path (also after an interruption: what is done stays)."""
+        try:
+            if self._writer is not None:
+                self.flush()
+                self._writer.close()
+            else:
+                _write_npz(self._tmp, self.rows, self.names)
+        except BaseException as exc:
+            self._atomic.__exit__(type(exc), exc, exc.__traceback__)
+            raise
+        self._atomic.__exit__(None, None, None)
+        return self.path
+
+    def abort(self) -> None:
+        """Drop the temporary file; the output path stays as it was."""
+        if self._writer is not None:
+            self._writer.close()
+        self._atomic.__exit__(InputError, InputError("aborted"), None)
+
+
+def _write_npz(path: Path, rows: list[dict], names: list[str]) -> None:
+    rows = sorted(rows, key=lambda r: (r["spec"], r["config"]))
+    cols = {}
+    for key in names:
+        values = [r.get(key) for r in rows]
+        if key in ("spec", "error", "worker"):
+            cols[key] = np.array([v or "" for v in values], dtype=str)
+        elif key == "grasp_compliance":
+            width = max((len(v) for v in values if v), default=0)
+            cols[key] = np.array([list(v or []) + [np.nan] * (width - len(v or [])) for v in values],
+                                 dtype=float).reshape(len(rows), width)  # padded to the widest (planar 9, spatial 36)
+        else:
+            cols[key] = np.array([np.nan if v is None else v for v in values], dtype=float)
+    with open(path, "wb") as f:
+        np.savez(f, **cols)
