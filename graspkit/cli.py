@@ -292,9 +292,16 @@ def cmd_validate(args) -> int:
         recorder = Recorder(args.rrd, force=args.force)
         logging = ValidationRecording(recorder, replay)
         hooks = dict(on_case=logging.start_case, on_frame=logging.frame, frame_every=logging.frame_every)
-    result = validate(grasp, mode=args.mode, cases=cases, amplitudes=amplitudes, progress=_progress, replay=replay, **hooks)
+    try:
+        result = validate(grasp, mode=args.mode, cases=cases, amplitudes=amplitudes, progress=_progress, replay=replay,
+                          **hooks)
+        if recorder is not None:
+            logging.finish(result)
+    except BaseException:  # a failure or Ctrl-C leaves no partial recording behind
+        if recorder is not None:
+            recorder.abort()
+        raise
     if recorder is not None:
-        logging.finish(result)
         recorder.close()
         _progress(f"wrote {args.rrd}")
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.report())
@@ -319,9 +326,8 @@ def cmd_animate(args) -> int:
     sub = analyze(grasp.model).decomposition[args.subspace]
     if sub.dim == 0:
         raise InputError(f"subspace {args.subspace!r} is empty (dim 0) for this grasp: nothing to animate")
-    recorder = Recorder(args.rrd, force=args.force)
-    record_subspace(recorder, grasp, sub)
-    recorder.close()
+    with Recorder(args.rrd, force=args.force) as recorder:
+        record_subspace(recorder, grasp, sub)
     _progress(f"wrote {args.rrd}: {sub.dim} basis vector(s) of {args.subspace}")
     return 0
 

@@ -70,9 +70,8 @@ def cmd_steer(args) -> int:
     if args.rrd:
         from .io.recording import Recorder, record_path
 
-        recorder = Recorder(args.rrd, force=args.force)
-        record_path(recorder, manifold, path)
-        recorder.close()
+        with Recorder(args.rrd, force=args.force) as recorder:
+            record_path(recorder, manifold, path)
         progress(f"wrote {args.rrd}")
     if args.png:
         from .io.render import render_path
@@ -128,9 +127,8 @@ def cmd_optimize(args) -> int:
     if grasp is not None and args.rrd:
         from .io.recording import Recorder, record_forces
 
-        recorder = Recorder(args.rrd, force=args.force)
-        record_forces(recorder, grasp, cones, result)
-        recorder.close()
+        with Recorder(args.rrd, force=args.force) as recorder:
+            record_forces(recorder, grasp, cones, result)
         progress(f"wrote {args.rrd}")
     if grasp is not None and args.png:
         from .io.render import render_forces

@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import InputError, MatrixFileError
 from ..model.actuation import actuation
 from ..model.grasp_model import GraspModel
+from .atomic import atomic_path, check_writable
 
 __all__ = ["kinematic_arrays", "REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
 
@@ -227,10 +228,16 @@ def save_matrix_file(path: str | Path, model: GraspModel, *, force: bool = False
     if path.exists() and not force:
         raise MatrixFileError(f"{path} exists; refusing to overwrite it (pass force=True, or --force)")
     arrays = dict(model.arrays(), **(extra or {}))
-    if path.suffix.lower() == ".npz":
-        np.savez(path, **arrays)
-    else:
-        import scipy.io
+    try:
+        check_writable(path)
+    except InputError as exc:
+        raise MatrixFileError(str(exc)) from None
+    # to a file handle: the name written is ``path`` itself (numpy appends .npz to other names)
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        if path.suffix.lower() == ".npz":
+            np.savez(f, **arrays)
+        else:
+            import scipy.io
 
-        scipy.io.savemat(str(path), arrays)
+            scipy.io.savemat(f, arrays)
     return path

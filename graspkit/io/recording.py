@@ -23,7 +23,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..errors import GraspkitError
+from ..errors import GraspkitError, InputError
+from .atomic import atomic_path, check_writable
 
 __all__ = ["RecordingError", "Recorder", "geom_mesh"]
 
@@ -69,7 +70,9 @@ def _xyzw(wxyz) -> list[float]:
 
 
 class Recorder:
-    """Writes one ``.rrd`` file (no viewer needed). Refuses to overwrite unless ``force``."""
+    """Writes one ``.rrd`` file (no viewer needed). Refuses to overwrite unless ``force``. The
+    recording goes to a temporary file beside ``path`` that replaces it at :meth:`close`; used as
+    a context manager, a block that fails (or Ctrl-C) removes it, and ``path`` is as it was."""
 
     def __init__(self, path: str | Path, *, force: bool = False, application_id: str = "graspkit"):
         import rerun as rr
@@ -80,10 +83,14 @@ class Recorder:
             raise RecordingError(f"{self.path}: a recording file ends in .rrd")
         if self.path.exists() and not force:
             raise RecordingError(f"{self.path} exists; refusing to overwrite it (pass --force)")
-        if not self.path.parent.is_dir():
-            raise RecordingError(f"{self.path}: folder {self.path.parent} does not exist")
+        try:
+            check_writable(self.path)
+        except InputError as exc:
+            raise RecordingError(str(exc)) from None
+        self._atomic = atomic_path(self.path)
+        self._tmp = self._atomic.__enter__()
         self.rec = rr.RecordingStream(application_id)
-        self.rec.save(str(self.path))
+        self.rec.save(str(self._tmp))
         self.time_offset = 0.0
         self.arrow_scale = 1.0
         self._bodies: list[int] = []
@@ -148,8 +155,22 @@ class Recorder:
         self.rec.log(path, self.rr.Scalars(float(value)))
 
     def close(self) -> None:
+        """Finish the recording and put it at its path."""
         self.rec.flush()
         self.rec.disconnect()
+        self._atomic.__exit__(None, None, None)
+
+    def abort(self) -> None:
+        """Drop the recording: the temporary file goes, ``path`` stays as it was."""
+        self.rec.disconnect()
+        self._atomic.__exit__(RecordingError, RecordingError("aborted"), None)
+
+    def __enter__(self) -> "Recorder":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        self.close() if kind is None else self.abort()
+        return False
 
     @property
     def arrow_scale_length(self) -> float:

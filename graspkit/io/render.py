@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from ..errors import GraspkitError
+from .atomic import atomic_path, check_writable
 
 __all__ = ["render_grasp", "render_path", "render_forces"]
 
@@ -36,7 +37,14 @@ def _output(path: str | Path, force: bool) -> Path:
         raise GraspkitError(f"{path}: pictures are written as .png")
     if path.exists() and not force:
         raise GraspkitError(f"{path} exists; refusing to overwrite it (pass --force)")
+    check_writable(path)
     return path
+
+
+def _save(image, path: Path) -> None:
+    """A PIL image to ``path``, atomically (the old picture stays until the new one is complete)."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        image.save(f, format="PNG")
 
 
 def _offscreen(model: mujoco.MjModel, width: int, height: int) -> tuple[mujoco.MjModel, mujoco.Renderer]:
@@ -106,7 +114,7 @@ def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720
     renderer.close()
     from PIL import Image
 
-    Image.fromarray(image).save(path)
+    _save(Image.fromarray(image), path)
     return path
 
 
@@ -157,7 +165,7 @@ def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int 
         strip.paste(Image.fromarray(renderer.render()), (i * width, 0))
         draw.text((i * width + 8, height + 4), f"s = {point.s:.3g}", fill="black", font=font)
     renderer.close()
-    strip.save(out)
+    _save(strip, out)
     return out
 
 
@@ -209,6 +217,6 @@ def render_forces(grasp, cones, result, out: str | Path, *, width: int = 960, he
     for forces, rgba in ((before, (1, 0.55, 0, 1)), (after, (0.1, 0.8, 0.3, 1))):
         for p, F in zip(points, forces):
             _arrow(renderer.scene, p - scale * F, p, 0.02 * span, rgba)
-    Image.fromarray(renderer.render()).save(out)
+    _save(Image.fromarray(renderer.render()), out)
     renderer.close()
     return out

@@ -118,7 +118,10 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
         if not np.all(np.isfinite(qpos)):
             bad = [int(i) for i in np.flatnonzero(~np.isfinite(qpos))]
             raise SceneError(f"{spec.path}: a configuration has non-finite qpos values at {bad[:8]}; expected finite numbers")
+        if spec.reference.keyframe is not None:  # its ctrl and act
+            mujoco.mj_resetDataKeyframe(m, d, _keyframe(spec, m, spec.reference.keyframe))
         d.qpos[:] = qpos
+        d.qvel[:] = 0.0  # at rest
         _apply_ctrl(spec, m, d)  # the actuators push as at the reference (the preload is measured here)
         notes.append("reference: given configuration" + (" with reference.ctrl" if spec.reference.ctrl else ""))
     mujoco.mj_forward(m, d)
