@@ -137,7 +137,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=20)
-    parser.add_argument("--batch", type=int, default=200, help="configurations for the batch throughput (0: skip)")
+    parser.add_argument("--batch", type=int, default=400, help="configurations for the batch throughput (0: skip)")
     args = parser.parse_args()
     engines = ["local"]
     if args.batch and importlib.util.find_spec("ray") is not None:
