@@ -37,6 +37,7 @@ from .commands import progress as _progress
 from .commands import refuse_existing as _refuse_existing
 from .errors import GraspkitError, InputError
 
+MAX_PIXELS = 8192  # offscreen framebuffers larger than this fail on common GL drivers
 VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "--dsigma", "--dref", "--amplitudes",
                   "--target-u", "--target-fc", "--target-w", "--target-margin")
 #: the second inputs of the actuation chains (graspkit.model.actuation), as analyze options
@@ -65,6 +66,8 @@ def _parser() -> argparse.ArgumentParser:
         description="Quasi-static analysis of robotic hands underactuated by soft synergies.",
     )
     parser.add_argument("--version", action="version", version=f"graspkit {__version__}")
+    parser.add_argument("--allow-code", action="store_true", help="let specs run code (synergy.function) from outside "
+                        "their own folder (also GRASPKIT_ALLOW_CODE=1); accepted anywhere on the line")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     a = sub.add_parser(
         "analyze",
@@ -111,6 +114,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="a direction of the actuation's reference input (dsigma_r, dq_r or dsigma)")
     v.add_argument("--subspace", metavar="NAME", help="replay every basis vector of a subspace (e.g. kinematic_grasp)")
     v.add_argument("--amplitudes", type=_vector, metavar="a1,a2,..", help="amplitudes (default 0.01,0.003,0.001)")
+    v.add_argument("--budget", type=float, default=300.0, metavar="SECONDS",
+                   help="wall-clock limit of one replay (default 300)")
     v.add_argument("--mode", choices=("springs", "contacts", "statics"), default="springs",
                    help="springs: contacts as graspkit's linear springs, simulated (default); contacts: MuJoCo's own "
                         "contacts; statics: the same model as springs, its exact equilibria by Newton's method")
@@ -283,7 +288,14 @@ def cmd_validate(args) -> int:
     elif args.dw is not None or args.dref is not None:
         cases = input_cases(grasp, dw=args.dw, dref=args.dref, names=("--dw", "--dref"))
     amplitudes = args.amplitudes if args.amplitudes is not None else DEFAULT_AMPLITUDES
+    bad = [a for a in amplitudes if not 0 < a <= 1]
+    if bad:
+        raise InputError(f"--amplitudes {', '.join(f'{a:g}' for a in bad)}: an amplitude scales a unit input direction, "
+                         "expected 0 < a <= 1 (small, e.g. 0.01,0.003,0.001: the linearization's regime)")
+    if not args.budget > 0:
+        raise InputError(f"--budget must be positive seconds, got {args.budget}")
     replay = make_replay(grasp, args.mode)
+    replay.budget = args.budget
     hooks = {}
     recorder = None
     if args.rrd:
@@ -351,8 +363,25 @@ def cmd_view(args) -> int:
         raise InputError("no display for a native viewer here; use --web to serve a web viewer on 127.0.0.1")
     if args.web:  # the page that shows the recording, not the viewer's empty welcome page
         _progress(f"serving {path} at {viewer_url(args.port, args.grpc_port)} (Ctrl-C to stop)")
+    if args.web:
+        for option, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
+            _check_port_free(port, option)
     env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))  # the viewer's INFO lines stay out
-    return subprocess.call(view_command(str(path), web=args.web, port=args.port, grpc_port=args.grpc_port), env=env)
+    from .commands import run_viewer
+
+    return run_viewer(view_command(str(path), web=args.web, port=args.port, grpc_port=args.grpc_port), env)
+
+
+def _check_port_free(port: int, option: str) -> None:
+    import socket
+
+    if not 0 < port < 65536:
+        raise InputError(f"{option} {port}: expected a TCP port (1-65535)")
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            raise InputError(f"port {port} on 127.0.0.1 is in use (another viewer?); choose another with {option}") from None
 
 
 def viewer_url(port: int, grpc_port: int) -> str:
@@ -366,6 +395,9 @@ def cmd_render(args) -> int:
     from .scene.grasp import load_grasp
 
     _refuse_existing(args.output, args.force)
+    for name, value in (("--width", args.width), ("--height", args.height)):
+        if not 16 <= value <= MAX_PIXELS:
+            raise InputError(f"{name} {value}: a picture is 16 to {MAX_PIXELS} pixels wide and high")
     grasp = load_grasp(args.spec, progress=_progress)
     path = render_grasp(grasp, args.output, width=args.width, height=args.height, force=args.force)
     _progress(f"wrote {path}")
@@ -408,14 +440,48 @@ COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract
             "quality": cmd_quality, "view": cmd_view, "render": cmd_render}
 
 
+def _parse(argv: list[str]) -> argparse.Namespace:
+    """Parse; an unknown option is reported with the usage of its own command."""
+    parser = _parser()
+    if "--allow-code" in argv:  # accepted anywhere on the line: specs may run code from outside their folder
+        from .scene.user_code import allow_code
+
+        allow_code()
+        argv = [a for a in argv if a != "--allow-code"]
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
+def _mujoco_quietly() -> None:
+    """MuJoCo imported with a clear error for a bad MUJOCO_GL, its warnings kept out of the user's
+    folder (MuJoCo writes MUJOCO_LOG.TXT into the working directory otherwise): graspkit reports
+    what they mean (a diverged replay, ...) itself; the last ones are in graspkit.cli.MUJOCO_WARNINGS."""
+    try:
+        import mujoco
+    except RuntimeError as exc:
+        if "MUJOCO_GL" in str(exc):
+            raise InputError(f"MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} is not a MuJoCo rendering backend; expected "
+                             "egl, osmesa or glfw, or leave it unset") from None
+        raise
+    mujoco.set_mju_user_warning(lambda text: MUJOCO_WARNINGS.append(str(text).strip()))
+
+
+MUJOCO_WARNINGS: list[str] = []
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(_join_negative_vectors(sys.argv[1:] if argv is None else argv))
+    args = _parse(_join_negative_vectors(sys.argv[1:] if argv is None else argv))
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"  # offscreen rendering; read when MuJoCo is imported
     from ._threads import limit_process
 
     limit_process()  # the command's own process: small dense algebra runs fastest on one BLAS thread
     try:
+        if args.command not in ("symbolic", "view"):
+            _mujoco_quietly()
         if args.command == "analyze":
             if not (0 < args.rtol < 1):
                 raise InputError(f"--rtol must be in (0, 1); got {args.rtol}")

@@ -9,7 +9,7 @@ import sys
 
 from .errors import InputError
 
-__all__ = ["progress", "refuse_existing", "cmd_batch", "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
+__all__ = ["progress", "refuse_existing", "run_viewer", "cmd_batch", "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
 
 
 def progress(message: str) -> None:
@@ -50,6 +50,47 @@ def cmd_batch(args) -> int:
         progress("error: every row failed (the 'error' column says why)")
         return 1
     return 0
+
+
+def run_viewer(command: list[str], env: dict) -> int:
+    """Run the viewer in its own session and end it (its whole process group) on every way out:
+    Ctrl-C, SIGTERM, SIGHUP, an error; on Linux it also dies with graspkit (SIGKILL included)."""
+    import os
+    import signal
+    import subprocess
+
+    def die_with_parent():  # pragma: no cover - runs in the child
+        try:
+            import ctypes
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+
+    proc = subprocess.Popen(command, env=env, start_new_session=True,
+                            preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    saved = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        progress("stopped the viewer")
+        return 130
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+        for sig in (signal.SIGTERM, signal.SIGKILL):  # the group: the viewer and what it started
+            try:
+                os.killpg(proc.pid, sig)
+                proc.wait(timeout=5)
+                break
+            except ProcessLookupError:
+                break
+            except subprocess.TimeoutExpired:
+                continue
 
 
 def cmd_steer(args) -> int:

@@ -97,6 +97,8 @@ def test_methods_agree(seed_npz, capsys):
         ("missing", ["missing array(s) Kq, Ks", "found: G, J, Kc"]),
         ("objects", ["holds Python objects", "never unpickles"]),
         ("badkc", ["Kc", "not symmetric"]),
+        ("huge", ["array 'G' declares shape (50000, 50000)", "GiB", "up to 1 GiB"]),
+        ("truncated", ["array 'J' is truncated or damaged"]),
     ],
 )
 def test_bad_files_one_line_no_traceback(tmp_path, capsys, content, words):
@@ -110,6 +112,23 @@ def test_bad_files_one_line_no_traceback(tmp_path, capsys, content, words):
         np.savez(path, G=np.array([{"a": 1}], dtype=object), J=terms["J"], Kc=1.0, Kq=1.0, Ks=1.0)
     elif content == "badkc":
         np.savez(path, **terms, Kc=np.triu(np.ones((8, 8))), Kq=1.0, Ks=1.0)
+    elif content in ("huge", "truncated"):  # a header that claims 20 GB; a member cut short
+        import io
+        import zipfile
+
+        with zipfile.ZipFile(path, "w") as z:
+            for name in ("G", "J", "Kc", "Kq", "Ks"):
+                buf = io.BytesIO()
+                np.save(buf, np.asarray(terms.get(name, 1.0)))
+                data = buf.getvalue()
+                if name == "G" and content == "huge":
+                    buf = io.BytesIO()
+                    np.lib.format.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False,
+                                                               "shape": (50000, 50000)})
+                    data = buf.getvalue()
+                if name == "J" and content == "truncated":
+                    data = data[: len(data) - 40]
+                z.writestr(f"{name}.npy", data)
     code, out, err = run(capsys, "analyze", path)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("graspkit: error:")

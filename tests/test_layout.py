@@ -20,8 +20,9 @@ ALLOWED = {
     "io": {"model", "algebra", "scene", "sim"},
     "batch": {"model", "algebra", "quality", "scene", "sim", "io", "analysis"},  # on top: drives the whole analysis
 }
-#: modules every stage may import: the exception hierarchy, the lazy re-export helper, BLAS threads
-BASE = {"errors", "_lazy", "_threads"}
+#: modules every stage may import: the exception hierarchy, the lazy re-export helper, BLAS threads,
+#: wall-clock budgets
+BASE = {"errors", "_lazy", "_threads", "_budget"}
 #: third-party packages the matrix-level stages never import
 HEAVY = {"mujoco", "rerun", "trimesh", "PIL", "matplotlib", "ray", "pyarrow"}
 PURE = {"model", "algebra", "quality"}

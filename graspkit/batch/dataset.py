@@ -130,6 +130,12 @@ def _read_table(path: Path) -> dict[str, np.ndarray]:
     if path.suffix not in CONFIG_SUFFIXES or not path.is_file():
         raise InputError(f"{path}: expected a configurations file ({', '.join(CONFIG_SUFFIXES)})")
     if path.suffix == ".npz":
+        from ..io.matrixfile import check_npz
+
+        try:
+            check_npz(path)
+        except GraspkitError as exc:
+            raise InputError(str(exc)) from None
         try:
             with np.load(path, allow_pickle=False) as data:
                 table = {k: data[k] for k in data.files if k in ("qpos", "object_pose")}

@@ -109,8 +109,10 @@ class RayEngine:
         self._owns = not ray.is_initialized()  # a caller's own ray.init is left running at close
         try:
             with _quiet_stderr():  # Ray's C++ INFO lines (e.g. a new auth token) stay out of graspkit's output
+                env = {k: v for k, v in os.environ.items() if k in ("GRASPKIT_ALLOW_CODE", "MUJOCO_GL")}
                 ray.init(address=address, num_cpus=workers if address is None else None, include_dashboard=False,
-                         logging_level=logging.WARNING, log_to_driver=False, ignore_reinit_error=True)
+                         logging_level=logging.WARNING, log_to_driver=False, ignore_reinit_error=True,
+                         runtime_env={"env_vars": env} if env else None)
         except (ConnectionError, ValueError, RuntimeError) as exc:
             raise InputError(f"--address {address}: could not join a Ray cluster there ({str(exc).splitlines()[0]}); "
                              "start one with 'ray start --head'") from None

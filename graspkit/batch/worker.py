@@ -10,14 +10,13 @@ Any exception in a row becomes that row's ``error``; a row gets ``budget`` secon
 from __future__ import annotations
 
 import os
-import signal
 import socket
-import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._budget import BudgetExceeded, wall_budget
 from ..errors import GraspkitError
 
 __all__ = ["Analyzer", "Chunk", "ROW_BUDGET", "result_columns"]
@@ -34,10 +33,6 @@ class Chunk:
     spec: str
     configs: tuple[int, ...]
     qpos: np.ndarray  # (len(configs), nq)
-
-
-class _RowTimeout(Exception):
-    pass
 
 
 class Analyzer:
@@ -83,11 +78,11 @@ class Analyzer:
 
         start = time.perf_counter()
         try:
-            with _budget(self.budget):
+            with wall_budget(self.budget):
                 grasp = load_grasp(spec, qpos=qpos, template=template)
                 result = analyze(grasp.model, quality=self.quality,
                                  cones=grasp.friction_cones() if self.quality else None)
-        except _RowTimeout:
+        except BudgetExceeded:
             return self._failed(key, index, f"took longer than the row budget of {self.budget:g} s (--row-budget)",
                                 time.perf_counter() - start)
         except Exception as exc:
@@ -120,26 +115,3 @@ def _message(exc: BaseException) -> str:
         return str(exc).splitlines()[0]
     text = (str(exc).splitlines() or [""])[0]
     return f"{type(exc).__name__}: {text} (not a graspkit error: a fault in graspkit or in the spec's code)"
-
-
-class _budget:
-    """SIGALRM after ``seconds`` raises :class:`_RowTimeout` in the main thread; elsewhere a no-op."""
-
-    def __init__(self, seconds: float):
-        self.seconds = seconds
-        self.active = threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer")
-
-    def __enter__(self):
-        if self.active:
-            self.previous = signal.signal(signal.SIGALRM, self._raise)
-            signal.setitimer(signal.ITIMER_REAL, self.seconds)
-
-    def __exit__(self, *exc):
-        if self.active:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, self.previous)
-        return False
-
-    @staticmethod
-    def _raise(signum, frame):
-        raise _RowTimeout

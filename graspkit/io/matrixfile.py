@@ -31,7 +31,7 @@ from ..model.actuation import actuation
 from ..model.grasp_model import GraspModel
 from .atomic import atomic_path, check_writable
 
-__all__ = ["kinematic_arrays", "REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
+__all__ = ["check_npz", "MAX_ARRAY_BYTES", "kinematic_arrays", "REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
 
 REQUIRED = ("G", "J", "Kc", "Kq", "Ks")
 OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes", "R", "Kt", "Ke", "actuation")
@@ -73,22 +73,76 @@ def contact_normals(path: str | Path, n: int) -> np.ndarray | None:
     return a / np.linalg.norm(a, axis=1, keepdims=True)
 
 
+#: the largest array graspkit reads from a file (a grasp's matrices are kilobytes to megabytes)
+MAX_ARRAY_BYTES = 1 << 30
+
+
+def _check_size(path: Path, name: str, shape, itemsize: int) -> None:
+    n = int(np.prod([int(x) for x in shape], dtype=object)) * int(itemsize)
+    if n > MAX_ARRAY_BYTES:
+        raise MatrixFileError(f"{path}: array {name!r} declares shape {tuple(int(x) for x in shape)} ({n / 2**30:.3g} GiB); "
+                              f"graspkit reads arrays up to {MAX_ARRAY_BYTES / 2**30:g} GiB")
+
+
+def check_npz(path: str | Path) -> None:
+    """Every member's header of the ``.npz`` at ``path`` read (not its data): a truncated member,
+    a header that is not numpy's, an object array or one that declares more than
+    :data:`MAX_ARRAY_BYTES` is a :class:`MatrixFileError` naming it."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as z:
+            for info in z.infolist():
+                name = info.filename.removesuffix(".npy")
+                with z.open(info) as f:
+                    try:
+                        version = np.lib.format.read_magic(f)
+                        header = {(1, 0): np.lib.format.read_array_header_1_0,
+                                  (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+                        if header is None:
+                            raise ValueError(f"npy format version {version} is not one graspkit reads")
+                        shape, _, dtype = header(f)
+                    except (ValueError, EOFError, SyntaxError) as exc:
+                        raise MatrixFileError(f"{path}: member {name!r} is not a readable numpy array "
+                                              f"({str(exc).splitlines()[0] if str(exc) else 'truncated'})") from None
+                if dtype.hasobject:
+                    raise MatrixFileError(f"{path}: array {name!r} holds Python objects; graspkit reads numeric arrays "
+                                          "only and never unpickles")
+                _check_size(path, name, shape, dtype.itemsize)
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise MatrixFileError(f"{path}: not a readable .npz archive ({exc})") from None
+
+
 def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
     """The arrays of a ``.npz`` or ``.mat`` file by name, with clear errors for bad files."""
     path = Path(path)
+    if path.is_dir():
+        raise MatrixFileError(f"{path} is a folder; expected a grasp spec (.toml) or a matrix file ({', '.join(SUFFIXES)})")
+    if path.suffix.lower() == ".xml":
+        beside = path.with_suffix(".toml")
+        raise MatrixFileError(f"{path} is an MJCF scene; graspkit reads a grasp spec (.toml) that names it (README, "
+                              "'Grasp specs')" + (f": {beside} is beside it" if beside.is_file() else ""))
     if path.suffix.lower() not in SUFFIXES:
-        raise MatrixFileError(f"{path}: unknown file type {path.suffix!r}; expected one of {', '.join(SUFFIXES)}")
+        raise MatrixFileError(f"{path}: unknown file type {path.suffix or '(none)'!r}; expected a grasp spec (.toml) or a "
+                              f"matrix file ({', '.join(SUFFIXES)})")
     if not path.is_file():
         raise MatrixFileError(f"{path}: no such file")
     if path.suffix.lower() == ".npz":
         if not zipfile.is_zipfile(path):
             raise MatrixFileError(f"{path}: not a readable .npz archive (not a zip file; write it with numpy.savez)")
+        check_npz(path)
         try:
             with np.load(path, allow_pickle=False) as data:
                 return {k: _plain(data, k, path) for k in data.files}
         except (zipfile.BadZipFile, OSError, EOFError) as exc:
             raise MatrixFileError(f"{path}: not a readable .npz archive ({exc})") from None
     import scipy.io
+
+    try:
+        declared = scipy.io.whosmat(str(path))
+    except Exception:
+        declared = []  # loadmat below says what is wrong
+    for name, shape, _ in declared:
+        _check_size(path, name, shape, 8)
 
     try:
         data = scipy.io.loadmat(str(path), squeeze_me=False)
@@ -127,10 +181,8 @@ def _struct_fields(path: Path, name: str, value: np.ndarray) -> dict[str, np.nda
 def _plain(data, key: str, path: Path) -> np.ndarray:
     try:
         array = data[key]
-    except ValueError:
-        raise MatrixFileError(
-            f"{path}: array {key!r} holds Python objects; graspkit reads numeric arrays only and never unpickles"
-        ) from None
+    except ValueError as exc:  # object arrays were refused by their header (check_npz): this is damage
+        raise MatrixFileError(f"{path}: array {key!r} is truncated or damaged ({str(exc).splitlines()[0]})") from None
     if array.dtype.kind not in ("biufU" if key == "actuation" else "biuf"):
         raise MatrixFileError(f"{path}: array {key!r} has dtype {array.dtype}; expected a numeric array")
     return array

@@ -56,11 +56,14 @@ def _offscreen(model: mujoco.MjModel, width: int, height: int) -> tuple[mujoco.M
     m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
     try:
         return m, mujoco.Renderer(m, height=height, width=width)
-    except Exception as exc:  # no GL context: say what to set
+    except Exception as exc:  # no GL context, or a buffer the driver cannot give: say which
+        text = str(exc).strip()
+        if "framebuffer" in text.lower() or "buffer" in text.lower():
+            raise GraspkitError(f"offscreen rendering at {width} x {height} failed ({text}): the GL driver cannot give "
+                                "a buffer that large; ask for a smaller picture") from None
         raise GraspkitError(
-            f"offscreen rendering is unavailable ({str(exc).strip()}); MuJoCo needs MUJOCO_GL=egl (or osmesa) "
-            "set before it is imported"
-        ) from None
+            f"offscreen rendering is unavailable ({text}); MuJoCo needs MUJOCO_GL=egl (or osmesa) "
+            "set before it is imported") from None
 
 
 def _camera(cloud: np.ndarray, planar: bool, *, distance: float = 2.6) -> mujoco.MjvCamera:

@@ -15,7 +15,6 @@ the reference torque tau0 = J^T fc.
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +40,7 @@ from .extraction import (
 )
 from .scene import Scene, load_scene
 from .spec import GraspSpec, load_spec
+from .user_code import call_user_code, import_user_code
 
 __all__ = ["Grasp", "load_grasp"]
 
@@ -288,7 +288,8 @@ def _synergy(spec, coupling: Coupling | None, nq: int, joints: str, sources: dic
         return SynergyMap.constant(S)
     if spec.actuation.function is not None:
         synergy = _load_function(spec, nq)
-        sources["S"] = f"from the spec's synergy.function {spec.actuation.function} at the reference"
+        sources["S"] = (f"from the spec's synergy.function {spec.actuation.function} at the reference "
+                        f"(ran code: {(spec.path.parent / spec.actuation.function.partition(':')[0]).resolve()})")
         return synergy
     if coupling is not None and coupling.synergy is not None:
         sources["S"] = f"from {coupling.source}"
@@ -299,33 +300,37 @@ def _synergy(spec, coupling: Coupling | None, nq: int, joints: str, sources: dic
 
 def _load_function(spec, nq: int) -> SynergyMap:
     file, _, name = spec.actuation.function.partition(":")
-    path = Path(file) if Path(file).is_absolute() else spec.path.parent / file
     key = f"{spec.path}: synergy.function {spec.actuation.function!r}"
-    if not path.is_file():
-        raise SpecError(f"{key}: no such file {path}")
-    module_spec = importlib.util.spec_from_file_location(f"graspkit_synergy_{path.stem}", path)
-    module = importlib.util.module_from_spec(module_spec)
-    try:
-        module_spec.loader.exec_module(module)
-    except Exception as exc:
-        raise SpecError(f"{key}: {path} failed to load ({type(exc).__name__}: {exc})") from None
+    module = import_user_code(spec, file, key)
     function = getattr(module, name, None)
     if not callable(function):
         found = [n for n in dir(module) if callable(getattr(module, n)) and not n.startswith("_")]
-        raise SpecError(f"{key}: {path.name} has no function {name!r}; it has {', '.join(found) or 'none'}")
-    probe = None
+        raise SpecError(f"{key}: {Path(module.__file__).name} has no function {name!r}; it has {', '.join(found) or 'none'}")
+
+    def guarded(dsigma):
+        return call_user_code(key, function, dsigma)
+
+    probe, first_error = None, None
     for n in range(1, nq + 1):  # the number of synergies: the function's columns at the reference
         try:
-            probe = np.asarray(function(np.zeros(n)), dtype=float)
-        except Exception:
+            probe = np.asarray(guarded(np.zeros(n)), dtype=float)
+        except SpecError as exc:
+            if exc.__cause__ is None:
+                raise  # sys.exit, os._exit, no return in time, endless recursion: not a question of #sigma
+            first_error = first_error or exc
+            continue
+        except (TypeError, ValueError):
+            probe = None
             continue
         if probe.ndim in (1, 2) and (probe.reshape(nq, -1).shape[1] if probe.size % nq == 0 else -1) == n:
             break
         probe = None
     if probe is None:
+        if first_error is not None:
+            raise SpecError(f"{first_error} (with dsigma = zeros(1..{nq}))") from None
         raise SpecError(f"{key}: the function must take dsigma (#sigma,) and return S, (#q, #sigma) with #q = {nq}")
     try:
-        return SynergyMap(function, probe.reshape(nq, -1).shape[1], name=spec.actuation.function)
+        return SynergyMap(guarded, probe.reshape(nq, -1).shape[1], name=spec.actuation.function)
     except InputError as exc:
         raise SpecError(f"{key}: {exc}") from None
 

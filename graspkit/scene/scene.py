@@ -18,6 +18,7 @@ margin (touching geoms count); afterwards only kinematics is ever evaluated.
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -259,7 +260,12 @@ def _reach_reference(spec, m, d, notes, progress) -> None:
     steps = int(np.ceil(ref.duration / m.opt.timestep))
     every = max(1, steps // 10)
     vmax = np.inf
+    start = time.perf_counter()
     for i in range(steps):
+        if i % 256 == 0 and time.perf_counter() - start > ref.budget:
+            raise SceneError(f"{spec.path}: settling ran out of its wall-clock budget of {ref.budget:g} s at t = "
+                             f"{d.time:.3g} s of reference.duration = {ref.duration:g} s (raise reference.budget, or "
+                             "shorten reference.duration)")
         mujoco.mj_step(m, d)
         vmax = float(np.max(np.abs(d.qvel))) if m.nv else 0.0
         if not np.all(np.isfinite(d.qpos)):

@@ -14,6 +14,7 @@ field is validated with a message that names it and its valid values. The format
     ctrl = { actuator = 0.5 }    # settle: actuator controls (default: the keyframe's ctrl)
     duration = 5.0               # settle: longest simulated time [s]
     velocity_tolerance = 1e-4    # settle: at rest when max |qvel| is below this
+    budget = 120                 # settle: wall-clock seconds it may take
 
     [contacts]
     model = "hard_finger"        # default contact model (see graspkit.scene.contact_models)
@@ -106,6 +107,9 @@ JACOBIAN_POINTS = ("material", "coincident")
 WRENCH_FRAMES = ("world", "object")
 
 
+MIN_SETTLE = 0.1  # seconds of simulated time a settled reference needs at least
+
+
 @dataclass(frozen=True)
 class ReferenceSpec:
     source: str = "qpos0"
@@ -113,6 +117,7 @@ class ReferenceSpec:
     ctrl: dict = field(default_factory=dict)
     duration: float = 5.0
     velocity_tolerance: float = 1e-4
+    budget: float = 120.0  # wall-clock seconds settling may take
 
 
 @dataclass(frozen=True)
@@ -308,7 +313,8 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     mjcf = mjcf if mjcf.is_absolute() else (path.parent / mjcf)
     planar = top.boolean("planar", False)
 
-    t = _Table(path, "reference", doc.get("reference", {}), ("source", "keyframe", "ctrl", "duration", "velocity_tolerance"))
+    t = _Table(path, "reference", doc.get("reference", {}), ("source", "keyframe", "ctrl", "duration", "velocity_tolerance",
+                                                                   "budget"))
     source = t.choice("source", "keyframe" if "keyframe" in t.table else "qpos0", REFERENCE_SOURCES)
     ctrl = t.get("ctrl", {})
     if not isinstance(ctrl, dict) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in ctrl.values()):
@@ -319,7 +325,11 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         ctrl={k: float(v) for k, v in ctrl.items()},
         duration=t.number("duration", 5.0),
         velocity_tolerance=t.number("velocity_tolerance", 1e-4),
+        budget=t.number("budget", 120.0),
     )
+    if source == "settle" and reference.duration < MIN_SETTLE:
+        raise SpecError(f"{t.name('duration')} is {reference.duration:g} s; settling needs at least {MIN_SETTLE:g} s of "
+                        "simulated time (it counts as at rest only after 0.05 s)")
     if source == "keyframe" and reference.keyframe is None:
         raise SpecError(f"{t.name('keyframe')} is missing; reference.source = 'keyframe' needs a keyframe name")
 

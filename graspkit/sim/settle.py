@@ -38,6 +38,10 @@ class Settle:
     wall_time: float
 
 
+#: wall-clock seconds one replay may take unless its stepper says otherwise (``budget``)
+REPLAY_BUDGET = 300.0
+
+
 @dataclass(frozen=True)
 class Replay:
     """The deviations from the reference that a replay settled to, by variable name
@@ -86,7 +90,11 @@ def settle(
     state: dict = {}
     r = np.zeros(0)
     max_steps = int(np.ceil(stepper.max_time / stepper.timestep)) + 1
+    budget = float(getattr(stepper, "budget", REPLAY_BUDGET))
     while t < stepper.max_time and steps < max_steps:
+        if steps % 64 == 0 and _time.perf_counter() - start > budget:
+            raise SimulationError(f"the replay ran out of its wall-clock budget of {budget:g} s at t = {t:.4g} s of at most "
+                                  f"{stepper.max_time:.4g} s of simulated time (validate --budget)")
         t, state, r, v = stepper.evaluate(dw, dref)
         residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v))) if v.size else 0.0
         if not (np.isfinite(residual) and np.isfinite(velocity)):
