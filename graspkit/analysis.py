@@ -238,8 +238,9 @@ def _analyze(model, inputs, values, rtol, exact, method, source, extra, quality,
         elif name in seconds:
             inputs[1] = name
         else:
+            shown = name if name[:1] == "d" else f"d{name}"
             raise InputError(
-                f"d{name} cannot be an input; the inputs are d{firsts[0]} or d{firsts[1]}, and d{seconds[0]} or "
+                f"{shown} cannot be an input; the inputs are d{firsts[0]} or d{firsts[1]}, and d{seconds[0]} or "
                 f"d{seconds[1]} (actuation {act.describe()})"
             )
     if all(n in given for n in firsts) or all(n in given for n in seconds):

@@ -274,6 +274,23 @@ class _Table:
         return value if isinstance(value, (int, float)) else array
 
 
+#: the magnitudes a stiffness or a preload entry may have: the FGM holds them beside unit
+#: kinematic terms, and double precision resolves about 1e16 between its largest and smallest
+SCALE_RANGE = (1e-10, 1e10)
+
+
+def _in_scale(t: "_Table", key: str, values: np.ndarray, unit: str) -> None:
+    if not np.all(np.isfinite(values)):
+        raise SpecError(f"{t.name(key)} has non-finite entries (nan or inf); expected finite numbers")
+    big = np.abs(values[values != 0])
+    lo, hi = SCALE_RANGE
+    if big.size and (big.max() > hi or big.min() < lo):
+        bad = big.max() if big.max() > hi else big.min()
+        raise SpecError(f"{t.name(key)} has an entry of magnitude {bad:.3g}, outside {lo:g} .. {hi:g} ({unit}): the FGM "
+                        "could not balance it against its other terms in double precision; rescale (e.g. other units) "
+                        "or model a rigid part as rigid")
+
+
 #: the central-difference steps graspkit accepts (relative: rad, or x the model extent for slides)
 STEP_RANGE = (1e-6, 0.05)
 
@@ -367,6 +384,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         ):
             raise SpecError(f"{t.name('values')} must be a list with one list of numbers per contact, got {values!r}")
         values = tuple(tuple(float(x) for x in v) for v in values)
+        _in_scale(t, "values", np.array([x for v in values for x in v]), "N (or N m)")
     elif values is not None:
         raise SpecError(f"{t.name('values')} is given but preload.source is {psource!r}; use source = 'given'")
     preload = PreloadSpec(psource, values)
@@ -376,6 +394,9 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         kc=t.array("kc"), kc_torsion=t.number("kc_torsion", None), kq=t.array("kq"), ks=t.array("ks"),
         kt=t.array("kt"), ke=t.array("ke"),
     )
+    for key in ("kc", "kc_torsion", "kq", "ks", "kt", "ke"):
+        if getattr(stiffness, key) is not None:
+            _in_scale(t, key, np.asarray(getattr(stiffness, key), dtype=float), "in SI units")
 
     t = _Table(path, "actuation", doc.get("actuation", {}), ("parts",))
     parts = t.strings("parts")
