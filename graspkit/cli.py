@@ -31,12 +31,21 @@ from collections.abc import Sequence
 
 from . import __version__
 from .algebra.linalg import DEFAULT_RTOL
-from .commands import cmd_batch, cmd_optimize, cmd_quality, cmd_steer
+from .commands import (  # noqa: F401 - view_command, viewer_url re-exported
+    cmd_batch,
+    cmd_optimize,
+    cmd_quality,
+    cmd_render,
+    cmd_steer,
+    cmd_view,
+    mujoco_quietly,
+    view_command,
+    viewer_url,
+)
 from .commands import progress as _progress
 from .commands import refuse_existing as _refuse_existing
 from .errors import GraspkitError, InputError
 
-MAX_PIXELS = 8192  # offscreen framebuffers larger than this fail on common GL drivers
 VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "--dsigma", "--dref", "--amplitudes",
                   "--target-u", "--target-fc", "--target-w", "--target-margin")
 #: the second inputs of the actuation chains (graspkit.model.actuation), as analyze options
@@ -343,66 +352,6 @@ def cmd_animate(args) -> int:
     return 0
 
 
-def view_command(path: str, *, web: bool, port: int = 9090, grpc_port: int = 9876) -> list[str]:
-    """The ``rerun`` command that opens ``path``; with ``web``, a web viewer on 127.0.0.1:``port``
-    fed by a recording server on 127.0.0.1:``grpc_port``."""
-    cmd = [sys.executable, "-m", "rerun", path]
-    if web:
-        cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
-    return cmd
-
-
-def cmd_view(args) -> int:
-    from pathlib import Path
-
-    path = Path(args.rrd)
-    if path.suffix != ".rrd" or not path.is_file():
-        raise InputError(f"{path}: no such recording (a .rrd file written by graspkit validate --rrd or animate)")
-    if not args.web and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
-        raise InputError("no display for a native viewer here; use --web to serve a web viewer on 127.0.0.1")
-    if args.web:  # the page that shows the recording, not the viewer's empty welcome page
-        _progress(f"serving {path} at {viewer_url(args.port, args.grpc_port)} (Ctrl-C to stop)")
-    if args.web:
-        for option, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
-            _check_port_free(port, option)
-    env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))  # the viewer's INFO lines stay out
-    from .commands import run_viewer
-
-    return run_viewer(view_command(str(path), web=args.web, port=args.port, grpc_port=args.grpc_port), env)
-
-
-def _check_port_free(port: int, option: str) -> None:
-    import socket
-
-    if not 0 < port < 65536:
-        raise InputError(f"{option} {port}: expected a TCP port (1-65535)")
-    with socket.socket() as s:
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            raise InputError(f"port {port} on 127.0.0.1 is in use (another viewer?); choose another with {option}") from None
-
-
-def viewer_url(port: int, grpc_port: int) -> str:
-    """The web viewer's address with the recording server named in it, so that the page opens
-    on the recording."""
-    return f"http://127.0.0.1:{port}/?url=rerun+http://127.0.0.1:{grpc_port}/proxy"
-
-
-def cmd_render(args) -> int:
-    from .io.render import render_grasp
-    from .scene.grasp import load_grasp
-
-    _refuse_existing(args.output, args.force)
-    for name, value in (("--width", args.width), ("--height", args.height)):
-        if not 16 <= value <= MAX_PIXELS:
-            raise InputError(f"{name} {value}: a picture is 16 to {MAX_PIXELS} pixels wide and high")
-    grasp = load_grasp(args.spec, progress=_progress)
-    path = render_grasp(grasp, args.output, width=args.width, height=args.height, force=args.force)
-    _progress(f"wrote {path}")
-    return 0
-
-
 def cmd_symbolic(args) -> int:
     from .algebra.symbolic import symbolic_gerome_b
 
@@ -454,23 +403,6 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     return args
 
 
-def _mujoco_quietly() -> None:
-    """MuJoCo imported with a clear error for a bad MUJOCO_GL, its warnings kept out of the user's
-    folder (MuJoCo writes MUJOCO_LOG.TXT into the working directory otherwise): graspkit reports
-    what they mean (a diverged replay, ...) itself; the last ones are in graspkit.cli.MUJOCO_WARNINGS."""
-    try:
-        import mujoco
-    except RuntimeError as exc:
-        if "MUJOCO_GL" in str(exc):
-            raise InputError(f"MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} is not a MuJoCo rendering backend; expected "
-                             "egl, osmesa or glfw, or leave it unset") from None
-        raise
-    mujoco.set_mju_user_warning(lambda text: MUJOCO_WARNINGS.append(str(text).strip()))
-
-
-MUJOCO_WARNINGS: list[str] = []
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parse(_join_negative_vectors(sys.argv[1:] if argv is None else argv))
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
@@ -480,7 +412,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     limit_process()  # the command's own process: small dense algebra runs fastest on one BLAS thread
     try:
         if args.command not in ("symbolic", "view"):
-            _mujoco_quietly()
+            mujoco_quietly()
         if args.command == "analyze":
             if not (0 < args.rtol < 1):
                 raise InputError(f"--rtol must be in (0, 1); got {args.rtol}")

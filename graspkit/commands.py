@@ -1,15 +1,22 @@
-"""The bodies of the heavier ``graspkit`` commands (steer, optimize), and the helpers every
-command shares: a thin face over :mod:`graspkit.sim.steering` and :mod:`graspkit.quality`."""
+"""The bodies of the heavier ``graspkit`` commands (batch, view, steer, optimize, quality), and the
+helpers every command shares: a thin face over :mod:`graspkit.batch`, :mod:`graspkit.sim.steering`
+and :mod:`graspkit.quality`."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import sys
 
 from .errors import InputError
 
-__all__ = ["progress", "refuse_existing", "run_viewer", "cmd_batch", "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
+MAX_PIXELS = 8192  # offscreen framebuffers larger than this fail on common GL drivers
+#: MuJoCo's warnings in a command (kept out of MUJOCO_LOG.TXT in the user's folder)
+MUJOCO_WARNINGS: list[str] = []
+
+__all__ = ["progress", "refuse_existing", "mujoco_quietly", "cmd_render", "run_viewer", "cmd_view", "view_command", "viewer_url", "cmd_batch",
+           "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
 
 
 def progress(message: str) -> None:
@@ -52,10 +59,82 @@ def cmd_batch(args) -> int:
     return 0
 
 
+def view_command(path: str, *, web: bool, port: int = 9090, grpc_port: int = 9876) -> list[str]:
+    """The ``rerun`` command that opens ``path``; with ``web``, a web viewer on 127.0.0.1:``port``
+    fed by a recording server on 127.0.0.1:``grpc_port``."""
+    cmd = [sys.executable, "-m", "rerun", path]
+    if web:
+        cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
+    return cmd
+
+
+def mujoco_quietly() -> None:
+    """MuJoCo imported with a clear error for a bad MUJOCO_GL, its warnings kept out of the user's
+    folder (MuJoCo writes MUJOCO_LOG.TXT into the working directory otherwise): graspkit reports
+    what they mean (a diverged replay, ...) itself; the last ones are in graspkit.commands.MUJOCO_WARNINGS."""
+    try:
+        import mujoco
+    except RuntimeError as exc:
+        if "MUJOCO_GL" in str(exc):
+            raise InputError(f"MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} is not a MuJoCo rendering backend; expected "
+                             "egl, osmesa or glfw, or leave it unset") from None
+        raise
+    mujoco.set_mju_user_warning(lambda text: MUJOCO_WARNINGS.append(str(text).strip()))
+
+
+
+def cmd_render(args) -> int:
+    from .io.render import render_grasp
+    from .scene.grasp import load_grasp
+
+    refuse_existing(args.output, args.force)
+    for name, value in (("--width", args.width), ("--height", args.height)):
+        if not 16 <= value <= MAX_PIXELS:
+            raise InputError(f"{name} {value}: a picture is 16 to {MAX_PIXELS} pixels wide and high")
+    grasp = load_grasp(args.spec, progress=progress)
+    path = render_grasp(grasp, args.output, width=args.width, height=args.height, force=args.force)
+    progress(f"wrote {path}")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from pathlib import Path
+
+    path = Path(args.rrd)
+    if path.suffix != ".rrd" or not path.is_file():
+        raise InputError(f"{path}: no such recording (a .rrd file written by graspkit validate --rrd or animate)")
+    if not args.web and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+        raise InputError("no display for a native viewer here; use --web to serve a web viewer on 127.0.0.1")
+    if args.web:
+        for option, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
+            _check_port_free(port, option)
+        # the page that shows the recording, not the viewer's empty welcome page
+        progress(f"serving {path} at {viewer_url(args.port, args.grpc_port)} (Ctrl-C to stop)")
+    env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))  # the viewer's INFO lines stay out
+    return run_viewer(view_command(str(path), web=args.web, port=args.port, grpc_port=args.grpc_port), env)
+
+
+def _check_port_free(port: int, option: str) -> None:
+    import socket
+
+    if not 0 < port < 65536:
+        raise InputError(f"{option} {port}: expected a TCP port (1-65535)")
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            raise InputError(f"port {port} on 127.0.0.1 is in use (another viewer?); choose another with {option}") from None
+
+
+def viewer_url(port: int, grpc_port: int) -> str:
+    """The web viewer's address with the recording server named in it, so that the page opens
+    on the recording."""
+    return f"http://127.0.0.1:{port}/?url=rerun+http://127.0.0.1:{grpc_port}/proxy"
+
+
 def run_viewer(command: list[str], env: dict) -> int:
     """Run the viewer in its own session and end it (its whole process group) on every way out:
     Ctrl-C, SIGTERM, SIGHUP, an error; on Linux it also dies with graspkit (SIGKILL included)."""
-    import os
     import signal
     import subprocess
 

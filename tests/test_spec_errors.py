@@ -120,8 +120,10 @@ def test_no_contact_names_the_closest_pair(tmp_path):
 
 
 def test_settle_that_does_not_come_to_rest(tmp_path):
+    message = error_of(pinch(tmp_path, lambda t: t.replace("duration = 5.0", "duration = 0.12")))
+    assert "did not settle within reference.duration = 0.12" in message
     message = error_of(pinch(tmp_path, lambda t: t.replace("duration = 5.0", "duration = 0.02")))
-    assert "did not settle within reference.duration = 0.02" in message
+    assert "reference.duration is 0.02 s; settling needs at least 0.1 s" in message
 
 
 def test_unknown_actuator_in_ctrl(tmp_path):

@@ -127,7 +127,7 @@ def test_validate_cli_errors(capsys):
     assert main(["validate", spec, "--subspace", "kinematic_grasp"]) == 2
     assert "is empty (dim 0)" in capsys.readouterr().err
     assert main(["validate", spec, "--amplitudes", "0,-1"]) == 2
-    assert "amplitudes must be positive" in capsys.readouterr().err
+    assert "--amplitudes 0, -1: an amplitude scales a unit input direction, expected 0 < a <= 1" in capsys.readouterr().err
 
 
 def test_contacts_mode_calibrates_normal_stiffness_and_says_what_it_cannot_represent():

@@ -86,6 +86,7 @@ import numpy as np
 from ..errors import InputError, SpecError
 from ..model.actuation import actuation
 from .contact_models import CONTACT_MODELS, FRAMES, PLANAR_MODELS
+from .spec_table import STEP_RANGE, Table, in_scale, read_friction  # noqa: F401 - STEP_RANGE re-exported
 
 __all__ = [
     "GraspSpec",
@@ -202,111 +203,6 @@ class GraspSpec:
     extraction: ExtractionSpec = ExtractionSpec()
 
 
-class _Table:
-    """Reads one TOML table, naming ``[section] key`` in every error, refusing unknown keys."""
-
-    def __init__(self, path: Path, section: str, table, known: tuple[str, ...]):
-        self.path, self.section = path, section
-        where = f"[{section}]" if section else "the top level"
-        if not isinstance(table, dict):
-            raise SpecError(f"{path}: {where} must be a table, got {type(table).__name__}")
-        unknown = sorted(set(table) - set(known))
-        if unknown:
-            raise SpecError(f"{path}: unknown key(s) {', '.join(unknown)} in {where}; valid keys: {', '.join(known)}")
-        self.table = table
-
-    def name(self, key: str) -> str:
-        return f"{self.path}: {self.section + '.' if self.section else ''}{key}"
-
-    def get(self, key, default=None):
-        return self.table.get(key, default)
-
-    def choice(self, key, default, choices):
-        value = self.table.get(key, default)
-        if value not in choices:
-            raise SpecError(f"{self.name(key)} is {value!r}; expected one of {', '.join(map(repr, choices))}")
-        return value
-
-    def number(self, key, default, *, positive=True):
-        value = self.table.get(key, default)
-        if value is None:
-            return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-            raise SpecError(f"{self.name(key)} is {value!r}; expected a finite number")
-        if positive and value <= 0:
-            raise SpecError(f"{self.name(key)} is {value!r}; expected a positive number")
-        return float(value)
-
-    def boolean(self, key, default):
-        value = self.table.get(key, default)
-        if not isinstance(value, bool):
-            raise SpecError(f"{self.name(key)} is {value!r}; expected true or false")
-        return value
-
-    def string(self, key, default=None, *, required=False):
-        value = self.table.get(key, default)
-        if value is None and not required:
-            return None
-        if not isinstance(value, str) or not value:
-            raise SpecError(f"{self.name(key)} is {'missing' if value is None else repr(value)}; expected a name (a string)")
-        return value
-
-    def strings(self, key):
-        value = self.table.get(key)
-        if value is None:
-            return None
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value) or not value:
-            raise SpecError(f"{self.name(key)} must be a non-empty list of names (strings), got {value!r}")
-        return tuple(value)
-
-    def array(self, key, *, ndim=None):
-        value = self.table.get(key)
-        if value is None:
-            return None
-        try:
-            array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise SpecError(f"{self.name(key)} must be numbers (a number, a list or a list of lists), got {value!r}") from None
-        if ndim is not None and array.ndim != ndim:
-            raise SpecError(f"{self.name(key)} must have {ndim} dimension(s), got shape {array.shape}")
-        if not np.all(np.isfinite(array)):
-            raise SpecError(f"{self.name(key)} has non-finite entries")
-        return value if isinstance(value, (int, float)) else array
-
-
-#: the magnitudes a stiffness or a preload entry may have: the FGM holds them beside unit
-#: kinematic terms, and double precision resolves about 1e16 between its largest and smallest
-SCALE_RANGE = (1e-10, 1e10)
-
-
-def _in_scale(t: "_Table", key: str, values: np.ndarray, unit: str) -> None:
-    if not np.all(np.isfinite(values)):
-        raise SpecError(f"{t.name(key)} has non-finite entries (nan or inf); expected finite numbers")
-    big = np.abs(values[values != 0])
-    lo, hi = SCALE_RANGE
-    if big.size and (big.max() > hi or big.min() < lo):
-        bad = big.max() if big.max() > hi else big.min()
-        raise SpecError(f"{t.name(key)} has an entry of magnitude {bad:.3g}, outside {lo:g} .. {hi:g} ({unit}): the FGM "
-                        "could not balance it against its other terms in double precision; rescale (e.g. other units) "
-                        "or model a rigid part as rigid")
-
-
-#: the central-difference steps graspkit accepts (relative: rad, or x the model extent for slides)
-STEP_RANGE = (1e-6, 0.05)
-
-
-def _friction(t: _Table) -> tuple[float, float | None] | None:
-    value = t.get("friction")
-    if value is None:
-        return None
-    values = [value] if isinstance(value, (int, float)) and not isinstance(value, bool) else value
-    if (not isinstance(values, list) or not 1 <= len(values) <= 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > 0 for v in values)):
-        raise SpecError(f"{t.name('friction')} is {value!r}; expected a positive sliding friction coefficient, or "
-                        "[sliding, torsional] (the torsional one in meters)")
-    return float(values[0]), (float(values[1]) if len(values) == 2 else None)
-
-
 def load_spec(path: str | Path) -> GraspSpec:
     """Read and validate a grasp spec TOML file."""
     path = Path(path)
@@ -325,12 +221,12 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     path = Path(path)
     sections = ("reference", "contacts", "preload", "stiffness", "actuation", "synergy", "tendon", "inputs", "conventions",
                 "extraction")
-    top = _Table(path, "", doc, ("mjcf", "object", "planar", "hand_joints", *sections))
+    top = Table(path, "", doc, ("mjcf", "object", "planar", "hand_joints", *sections))
     mjcf = Path(top.string("mjcf", required=True))
     mjcf = mjcf if mjcf.is_absolute() else (path.parent / mjcf)
     planar = top.boolean("planar", False)
 
-    t = _Table(path, "reference", doc.get("reference", {}), ("source", "keyframe", "ctrl", "duration", "velocity_tolerance",
+    t = Table(path, "reference", doc.get("reference", {}), ("source", "keyframe", "ctrl", "duration", "velocity_tolerance",
                                                                    "budget"))
     source = t.choice("source", "keyframe" if "keyframe" in t.table else "qpos0", REFERENCE_SOURCES)
     ctrl = t.get("ctrl", {})
@@ -350,7 +246,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     if source == "keyframe" and reference.keyframe is None:
         raise SpecError(f"{t.name('keyframe')} is missing; reference.source = 'keyframe' needs a keyframe name")
 
-    t = _Table(path, "contacts", doc.get("contacts", {}), ("model", "models", "frames", "margin", "order", "friction"))
+    t = Table(path, "contacts", doc.get("contacts", {}), ("model", "models", "frames", "margin", "order", "friction"))
     valid_models = PLANAR_MODELS if planar else tuple(m for m in CONTACT_MODELS if m not in PLANAR_MODELS)
     kind = "planar" if planar else "spatial (planar = false)"
     if t.get("model", valid_models[0]) not in valid_models:
@@ -372,10 +268,10 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         frames=t.choice("frames", "contact", FRAMES),
         margin=t.number("margin", 1e-4),
         order=t.strings("order"),
-        friction=_friction(t),
+        friction=read_friction(t),
     )
 
-    t = _Table(path, "preload", doc.get("preload", {}), ("source", "values"))
+    t = Table(path, "preload", doc.get("preload", {}), ("source", "values"))
     psource = t.choice("source", "given" if "values" in t.table else "measured", PRELOAD_SOURCES)
     values = t.get("values")
     if psource == "given":
@@ -384,21 +280,21 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         ):
             raise SpecError(f"{t.name('values')} must be a list with one list of numbers per contact, got {values!r}")
         values = tuple(tuple(float(x) for x in v) for v in values)
-        _in_scale(t, "values", np.array([x for v in values for x in v]), "N (or N m)")
+        in_scale(t, "values", np.array([x for v in values for x in v]), "N (or N m)")
     elif values is not None:
         raise SpecError(f"{t.name('values')} is given but preload.source is {psource!r}; use source = 'given'")
     preload = PreloadSpec(psource, values)
 
-    t = _Table(path, "stiffness", doc.get("stiffness", {}), ("kc", "kc_torsion", "kq", "ks", "kt", "ke"))
+    t = Table(path, "stiffness", doc.get("stiffness", {}), ("kc", "kc_torsion", "kq", "ks", "kt", "ke"))
     stiffness = StiffnessSpec(
         kc=t.array("kc"), kc_torsion=t.number("kc_torsion", None), kq=t.array("kq"), ks=t.array("ks"),
         kt=t.array("kt"), ke=t.array("ke"),
     )
     for key in ("kc", "kc_torsion", "kq", "ks", "kt", "ke"):
         if getattr(stiffness, key) is not None:
-            _in_scale(t, key, np.asarray(getattr(stiffness, key), dtype=float), "in SI units")
+            in_scale(t, key, np.asarray(getattr(stiffness, key), dtype=float), "in SI units")
 
-    t = _Table(path, "actuation", doc.get("actuation", {}), ("parts",))
+    t = Table(path, "actuation", doc.get("actuation", {}), ("parts",))
     parts = t.strings("parts")
     if parts is not None:
         try:
@@ -406,7 +302,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         except InputError as exc:
             raise SpecError(f"{t.name('parts')}: {exc}") from None
 
-    t = _Table(path, "synergy", doc.get("synergy", {}), ("S", "function"))
+    t = Table(path, "synergy", doc.get("synergy", {}), ("S", "function"))
     S = t.array("S")
     if S is not None:
         S = np.asarray(S, dtype=float)
@@ -420,7 +316,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     if function is not None and function.count(":") != 1:
         raise SpecError(f"{t.name('function')} is {function!r}; expected 'file.py:function_name' (a path relative to the spec)")
 
-    t = _Table(path, "tendon", doc.get("tendon", {}), ("R",))
+    t = Table(path, "tendon", doc.get("tendon", {}), ("R",))
     R = t.array("R")
     if R is not None:
         R = np.asarray(R, dtype=float)
@@ -434,7 +330,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
             if given and part not in parts:
                 raise SpecError(f"{path}: [{key}] is given but actuation.parts {list(parts)} has no {part}")
 
-    t = _Table(path, "inputs", doc.get("inputs", {}), ("wrench", "actuation", "dw", "du", "dsigma_r", "deta", "dq_r",
+    t = Table(path, "inputs", doc.get("inputs", {}), ("wrench", "actuation", "dw", "du", "dsigma_r", "deta", "dq_r",
                                                       "dtau", "dsigma"))
     wrench = t.choice("wrench", "u" if "du" in t.table else "w", ("w", "u"))
     second = t.get("actuation", "reference")
@@ -451,10 +347,10 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
             ivalues[key] = np.atleast_1d(np.asarray(t.array(key), dtype=float)).ravel()
     inputs = InputSpec(wrench, second, ivalues)
 
-    t = _Table(path, "conventions", doc.get("conventions", {}), ("jacobian", "wrench"))
+    t = Table(path, "conventions", doc.get("conventions", {}), ("jacobian", "wrench"))
     conventions = ConventionSpec(t.choice("jacobian", "material", JACOBIAN_POINTS), t.choice("wrench", "world", WRENCH_FRAMES))
 
-    t = _Table(path, "extraction", doc.get("extraction", {}), ("step", "error_estimate"))
+    t = Table(path, "extraction", doc.get("extraction", {}), ("step", "error_estimate"))
     step = t.number("step", None)
     if step is not None and not STEP_RANGE[0] <= step <= STEP_RANGE[1]:
         raise SpecError(
