@@ -272,8 +272,8 @@ def test_a_mat_file_that_claims_terabytes_is_refused_before_reading(tmp_path, ca
 def test_ctrl_c_is_one_line(tmp_path):
     import signal
 
-    proc = subprocess.Popen([sys.executable, "-m", "graspkit", "validate", str(SEED), "--amplitudes", "0.01,0.001"],
-                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    proc = subprocess.Popen([sys.executable, "-m", "graspkit", "validate", str(SEED), "--amplitudes", "0.01,0.001",
+                             "--rrd", "v.rrd"], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=tmp_path)
     for line in proc.stderr:
         if "case" in line or "settl" in line or "replay" in line:
             break
@@ -281,6 +281,7 @@ def test_ctrl_c_is_one_line(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in err, err
     assert err.strip().splitlines()[-1] == "graspkit: interrupted"
+    assert not list(tmp_path.iterdir())  # no partial recording (nor its temporary file) is left
 
 
 def test_a_tiny_joint_stiffness_names_its_field(tmp_path, capsys):
