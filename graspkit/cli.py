@@ -36,6 +36,7 @@ from .commands import (  # noqa: F401 - view_command, viewer_url re-exported
     cmd_optimize,
     cmd_quality,
     cmd_render,
+    cmd_report,
     cmd_steer,
     cmd_view,
     mujoco_quietly,
@@ -199,6 +200,16 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--width", type=int, default=960)
     r.add_argument("--height", type=int, default=720)
     r.add_argument("--force", action="store_true", help="overwrite FILE.png if it exists")
+
+    rp = sub.add_parser("report", help="one self-contained HTML page: pictures, tables, subspaces, validation, quality",
+                        description="Write a report a person can send: the grasp's picture, its contacts, the FGM summary "
+                        "and subspace dimensions, a strip of pictures per subspace, the validation's convergence plot, the "
+                        "quality measures and a steered path, in one HTML file with its images embedded.")
+    rp.add_argument("spec", metavar="SPEC.toml")
+    rp.add_argument("-o", "--output", required=True, metavar="REPORT.html")
+    rp.add_argument("--mode", default="statics", choices=("statics", "springs"),
+                    help="the validation's replay (default statics: exact equilibria, milliseconds each)")
+    rp.add_argument("--force", action="store_true", help="overwrite REPORT.html if it exists")
 
     b = sub.add_parser("batch", help="analyze many grasps (specs x configurations) locally or on a Ray cluster",
                        description="Analyze every configuration of every spec of INPUT (a spec with its CONFIGS file, "
@@ -385,7 +396,7 @@ def cmd_symbolic(args) -> int:
 
 COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate,
             "animate": cmd_animate, "steer": cmd_steer, "optimize": cmd_optimize,
-            "quality": cmd_quality, "view": cmd_view, "render": cmd_render}
+            "quality": cmd_quality, "view": cmd_view, "render": cmd_render, "report": cmd_report}
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:

@@ -201,3 +201,45 @@ def test_render_shows_every_frame_and_preload_arrow(tmp_path, name, least):
     assert main(["render", str(ROOT / "models" / name), "-o", str(path), "--width", "640", "--height", "480"]) == 0
     red, orange = _hues(path)
     assert red >= least[0] and orange >= least[1], (red, orange)
+
+
+def test_every_recording_carries_its_blueprint_legend_and_convergence_plot(validation_rrd, tmp_path):
+    import rerun.chunk
+
+    assert len(rerun.chunk.RrdReader(validation_rrd).blueprints()) == 1
+    entities, _, columns = read(validation_rrd)
+    assert "/legend" in entities and any(e.startswith("/convergence/input/") for e in entities)
+    assert any(c.startswith("LineStrips2D:") for c in columns["/convergence/slope_2"])
+    animation = tmp_path / "a.rrd"
+    assert main(["animate", str(SPEC), "--subspace", "pure_squeeze", "--rrd", str(animation)]) == 0
+    assert len(rerun.chunk.RrdReader(animation).blueprints()) == 1
+
+
+def test_force_arrows_end_on_their_contacts_from_outside_the_object(validation_rrd):
+    """The arrows start outside the object and end on the contact point, so the object hides none."""
+    import rerun.chunk
+
+    from graspkit.scene.grasp import load_grasp
+
+    grasp = load_grasp(SPEC)
+    points = np.array([c.point for c in grasp.contacts])
+    centre = grasp.scene.data.xpos[grasp.scene.object_body]
+    for chunk in rerun.chunk.RrdReader(validation_rrd).stream():
+        if chunk.entity_path != "/contacts/preload":
+            continue
+        batch = chunk.to_record_batch()
+        origins = np.array(batch.column("Arrows3D:origins").to_pylist()[0])
+        vectors = np.array(batch.column("Arrows3D:vectors").to_pylist()[0])
+        np.testing.assert_allclose(origins + vectors, points, atol=1e-5)
+        assert np.all(np.linalg.norm(origins - centre, axis=1) > np.linalg.norm(points - centre, axis=1))
+        break
+    else:
+        raise AssertionError("no preload arrows")
+
+
+def test_text_lines_are_on_the_sim_time_timeline(validation_rrd):
+    import rerun.chunk
+
+    for chunk in rerun.chunk.RrdReader(validation_rrd).stream():
+        if chunk.entity_path == "/log":
+            assert "sim_time" in chunk.timeline_names

@@ -8,12 +8,17 @@ Entity layout (open the file with ``graspkit view FILE.rrd``)::
     contacts/preload               Arrows3D: the preload fc0 (force part, world)
     contacts/predicted             Arrows3D: fc0 + predicted dfc of the current case
     contacts/simulated             Arrows3D: the contact forces of the replay
-    residual/<case>                Scalars: static force residual during a replay
+    residual/<case>/<amplitude>    Scalars: static force residual during a replay
     error/<case>/<variable>        Scalars: relative error per amplitude (timeline ``amplitude``)
-    log                            TextLog: settings and results
+    convergence/...                LineStrips2D: the log-log convergence plot (static)
+    legend                         TextDocument: what the arrows' colours mean
+    log                            TextLog: settings and results (each on ``sim_time`` too)
 
-Arrows are drawn at ``arrow_scale`` [m/N], by default a fifth of the model extent per
-largest preload (or 1 N). Rerun is imported here only, never by ``import graspkit``.
+Arrows are drawn at ``arrow_scale`` [m/N], by default a fifth of the model extent per largest
+preload (or 1 N), each ending on its contact point from outside the object, so that the object
+does not hide it. Each recording carries a blueprint (:mod:`graspkit.io.blueprint`): the 3D view
+framed on the grasp, and beside it what that recording is for. Rerun is imported here only,
+never by ``import graspkit``.
 """
 
 from __future__ import annotations
@@ -25,6 +30,15 @@ import numpy as np
 
 from ..errors import GraspkitError, InputError
 from .atomic import atomic_path, check_writable
+from .blueprint import (
+    LEGEND,
+    forces_blueprint,
+    log_convergence,
+    path_blueprint,
+    subspace_blueprint,
+    validation_blueprint,
+)
+from .blueprint import camera as _camera
 
 __all__ = ["RecordingError", "Recorder", "geom_mesh"]
 
@@ -94,6 +108,8 @@ class Recorder:
         self.time_offset = 0.0
         self.arrow_scale = 1.0
         self._bodies: list[int] = []
+        self._now = 0.0
+        self.rec.log("legend", rr.TextDocument(LEGEND, media_type="text/markdown"), static=True)
 
     # --- scene ----------------------------------------------------------------------------------
     def log_scene(self, m: mujoco.MjModel, *, bodies=None) -> None:
@@ -128,7 +144,12 @@ class Recorder:
             )
 
     def set_time(self, t: float) -> None:
-        self.rec.set_time("sim_time", duration=self.time_offset + float(t))
+        self._now = self.time_offset + float(t)
+        self.rec.set_time("sim_time", duration=self._now)
+
+    def send_blueprint(self, blueprint) -> None:
+        """The layout the viewer opens with (:mod:`graspkit.io.blueprint`)."""
+        self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
 
     def set_step(self, k: int) -> None:
         """The ``step`` timeline: point k of a steered path."""
@@ -142,13 +163,16 @@ class Recorder:
     def log_contacts(self, name: str, points, forces, color) -> None:
         """Arrows for contact forces: ``forces`` (n, 3) world [N] at ``points`` (n, 3)."""
         rr = self.rr
-        self.rec.log(f"contacts/{name}", rr.Arrows3D(origins=np.asarray(points), vectors=np.asarray(forces) * self.arrow_scale,
-                                                     colors=[color] * len(points)))
+        vectors = np.asarray(forces, dtype=float) * self.arrow_scale
+        self.rec.log(f"contacts/{name}", rr.Arrows3D(origins=np.asarray(points) - vectors, vectors=vectors,
+                                                     colors=[color] * len(points),
+                                                     radii=0.012 * self.arrow_scale_length))
 
     def log_points(self, points) -> None:
         self.rec.log("contacts/points", self.rr.Points3D(np.asarray(points), radii=0.01 * self.arrow_scale_length))
 
     def text(self, message: str, *, level: str = "INFO") -> None:
+        self.rec.set_time("sim_time", duration=self._now)  # the text view shows the sim_time timeline
         self.rec.log("log", self.rr.TextLog(message, level=level))
 
     def scalar(self, path: str, value: float) -> None:
@@ -184,6 +208,15 @@ class Recorder:
 PRELOAD, PREDICTED, SIMULATED = (120, 120, 120, 255), (60, 130, 255, 255), (255, 90, 40, 255)
 
 
+def _eye(m: mujoco.MjModel, d: mujoco.MjData, points, planar: bool):
+    """The camera on the contacts and every body's origin near them (the object and the fingers)."""
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    span = max(float(np.max(np.ptp(points, axis=0))) if len(points) > 1 else 0.0, 0.05 * float(m.stat.extent))
+    centre = points.mean(axis=0)
+    near = d.xpos[1:][np.linalg.norm(d.xpos[1:] - centre, axis=1) < 2.0 * span]
+    return _camera(np.vstack([points, near]) if near.size else points, planar)
+
+
 class ValidationRecording:
     """Callbacks for :func:`graspkit.sim.validation.validate` that log every replay to a recorder:
     bodies and simulated contact forces along ``sim_time`` (runs one after another), the
@@ -198,6 +231,7 @@ class ValidationRecording:
         self.frame_every = frame_every if frame_every is not None else replay.frame_period
         self._last = 0.0
         self._label = ""
+        self._cases: list[str] = []
         recorder.set_time(0.0)
         replay.data.qpos[:] = replay.qpos_ref
         mujoco.mj_kinematics(replay.model, replay.data)
@@ -216,6 +250,9 @@ class ValidationRecording:
         self.rec.time_offset += self._last + (self.frame_every or 0.0)
         self._last = 0.0
         self._label = f"{label}@{amplitude:g}"
+        escape = self.rec.rr.escape_entity_path_part
+        self._case, self._amplitude = escape(label), escape(f"a={amplitude:g}")
+        self._cases.append(label) if label not in self._cases else None
         self.rec.set_time(0.0)
         d = self.replay.data
         d.qpos[:] = self.replay.qpos_ref
@@ -233,7 +270,7 @@ class ValidationRecording:
         self.rec.log_contacts("simulated", points, forces, SIMULATED)
         # rigid joints and statics keep their own (reduced, relative) residual
         residual = state["residual"] if "residual" in state else replay.data.qfrc_applied[replay.dofs]
-        self.rec.scalar(f"residual/{self._label}", float(np.max(np.abs(residual))))
+        self.rec.scalar(f"residual/{self._case}/{self._amplitude}", float(np.max(np.abs(residual))))
 
     def finish(self, validation) -> None:
         rec = self.rec
@@ -245,6 +282,13 @@ class ValidationRecording:
                         rec.scalar(f"error/{case.label}/{v}", errs[k])
         rec.rec.reset_time()
         rec.text(validation.report())
+        log_convergence(rec.rec, validation)
+        replay = self.replay
+        replay.data.qpos[:] = replay.qpos_ref
+        mujoco.mj_kinematics(replay.model, replay.data)
+        points, _ = replay.forces.world_forces(replay.fc0)
+        rec.send_blueprint(validation_blueprint(self._cases, _eye(replay.model, replay.data, points,
+                                                                  replay.grasp.spec.planar)))
 
 
 def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) -> None:
@@ -283,6 +327,10 @@ def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) ->
             points, forces = replay.forces.world_forces(replay.fc0 + s * alpha * v["fc"])
             recorder.log_contacts("pattern", points, forces, SIMULATED)
             recorder.scalar(f"pattern/{subspace.name}/amplitude", s * alpha)
+    d.qpos[:] = replay.qpos_ref
+    mujoco.mj_kinematics(m, d)
+    points, _ = replay.forces.world_forces(replay.fc0)
+    recorder.send_blueprint(subspace_blueprint(subspace.name, _eye(m, d, points, grasp.spec.planar)))
 
 
 def record_path(recorder: Recorder, manifold, path) -> None:
@@ -306,6 +354,10 @@ def record_path(recorder: Recorder, manifold, path) -> None:
         for i, margin in enumerate(p.margins):
             if np.isfinite(margin):
                 recorder.scalar(f"margins/contact{i}", margin)
+    first = path.points[0]
+    manifold.place(first.values["q"], first.values["u"])
+    points, _ = manifold.forces.world_forces(manifold.fc0 + first.values["fc"])
+    recorder.send_blueprint(path_blueprint(_eye(m, d, points, manifold.grasp.spec.planar)))
 
 
 BEFORE, AFTER, CONE = (255, 150, 40, 255), (40, 200, 90, 255), (200, 200, 210, 90)
@@ -362,6 +414,7 @@ def record_forces(recorder: Recorder, grasp, cones, result) -> None:
     for name, forces, color in (("before", before, BEFORE), ("after", after, AFTER)):
         recorder.rec.log(f"forces/{name}", recorder.rr.Arrows3D(origins=points - scale * forces, vectors=scale * forces,
                                                                 colors=[color] * len(points)))
+    recorder.send_blueprint(forces_blueprint(_eye(m, d, points, grasp.spec.planar)))
     for i, (a, b) in enumerate(zip(result.margins_before, result.margins)):
         recorder.text(f"contact {i}: friction margin {a:.4g} N before, {b:.4g} N after")
     recorder.text(("feasible" if result.feasible else f"NOT FEASIBLE: {result.note}")

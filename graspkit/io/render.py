@@ -87,6 +87,12 @@ def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720
     from outside), the hand and object see-through so that nothing hides them, and the camera
     framed on the object and the contacts."""
     path = _output(path, force)
+    _save(grasp_image(grasp, width=width, height=height), path)
+    return path
+
+
+def grasp_image(grasp, *, width: int = 960, height: int = 720):
+    """The picture of :func:`render_grasp` as a PIL image."""
     scene = grasp.scene
     m, renderer = _offscreen(scene.model, width, height)
     m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.45)
@@ -115,10 +121,25 @@ def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720
         _arrow(renderer.scene, p - scale * F, p, width_, (1, 0.55, 0, 1))
     image = renderer.render()
     renderer.close()
-    from PIL import Image
+    return _with_legend(image, "contact frames: n red, t1 green, t2 blue (drawn away from the object);  "
+                               "preload: orange, ending on its contact")
 
-    _save(Image.fromarray(image), path)
-    return path
+
+def _with_legend(pixels, text: str):
+    """The picture with a white band along its bottom edge that says what its colours mean (black
+    on white: the band adds no coloured pixel; the picture keeps its size)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    picture = Image.fromarray(pixels)
+    try:
+        font = ImageFont.load_default(size=max(10, picture.width // 70))
+    except TypeError:  # Pillow < 10.1: the bitmap font
+        font = ImageFont.load_default()
+    band = int(1.7 * getattr(font, "size", 11))
+    draw = ImageDraw.Draw(picture)
+    draw.rectangle([0, picture.height - band, picture.width, picture.height], fill="white")
+    draw.text((6, picture.height - band + band // 6), text, fill="black", font=font)
+    return picture
 
 
 def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int = 480, height: int = 400,
@@ -130,26 +151,52 @@ def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int 
     out = _output(out, force)
     if frames < 1 or width < 16 or height < 16:
         raise GraspkitError(f"frames, width and height must be at least 1, 16 and 16; got {frames}, {width}, {height}")
+    picks = sorted({round(k * (len(path.points) - 1) / max(frames - 1, 1)) for k in range(frames)})
+    shots = [(path.points[k].values, f"s = {path.points[k].s:.3g}", path.points[k].margins) for k in picks]
+    _save(filmstrip(manifold, shots, width, height), out)
+    return out
+
+
+def subspace_strip(manifold, subspace, *, width: int = 320, height: int = 260, most: int = 8):
+    """A filmstrip (PIL image) of the first ``most`` basis vectors of ``subspace``, as the paper's
+    Fig. 3: the hand and object moved by alpha (dq, du) and the contact forces fc0 + alpha dfc,
+    alpha chosen so that the motion (5% of the scene) or the force change (half the preload) shows."""
+    grasp = manifold.grasp
+    extent = float(manifold.model.stat.extent)
+    force = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
+    shots = []
+    for k in range(min(subspace.dim, most)):
+        v = subspace.vector(k)
+        motion = max(float(np.max(np.abs(grasp.model.J @ v["q"]))), float(np.max(np.abs(grasp.model.G.T @ v["u"]))))
+        dforce = float(np.max(np.abs(v["fc"])))
+        alpha = min(0.05 * extent / motion if motion > 1e-12 else np.inf, 0.5 * force / dforce if dforce > 1e-12 else np.inf)
+        alpha = 1.0 if not np.isfinite(alpha) else alpha
+        shots.append(({"q": alpha * v["q"], "u": alpha * v["u"], "fc": alpha * v["fc"]}, f"{subspace.name} {k + 1}", None))
+    return filmstrip(manifold, shots, width, height)
+
+
+def filmstrip(manifold, shots, width: int, height: int):
+    """PIL image: one picture per ``(values, caption, margins)`` (deviations q, u, fc from the
+    reference; margins None or per contact), the camera fixed on all of them."""
     from PIL import Image, ImageDraw, ImageFont
 
     m, renderer = _offscreen(manifold.model, width, height)
+    m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.6)  # see-through: no arrow hides behind a body
     d = mujoco.MjData(m)
-    picks = sorted({round(k * (len(path.points) - 1) / max(frames - 1, 1)) for k in range(frames)})
-    fmax = max(float(np.max(np.abs(manifold.fc0 + p.values["fc"]))) for p in path.points) or 1.0
+    fmax = max(float(np.max(np.abs(manifold.fc0 + values["fc"]))) for values, _, _ in shots) or 1.0
     states, cloud = [], []
-    for k in picks:
-        point = path.points[k]
+    for values, caption, margins in shots:
         d.qpos[:] = manifold.qpos_ref
-        d.qpos[manifold.hand_qpos] += point.values["q"]
-        d.qpos[manifold.chain_qpos] += point.values["u"]
+        d.qpos[manifold.hand_qpos] += values["q"]
+        d.qpos[manifold.chain_qpos] += values["u"]
         mujoco.mj_forward(m, d)
-        contact_points, forces = _world_forces(manifold, d, manifold.fc0 + point.values["fc"])
-        states.append((point, d.qpos.copy(), contact_points, forces))
+        contact_points, forces = _world_forces(manifold, d, manifold.fc0 + values["fc"])
+        states.append((caption, margins, d.qpos.copy(), contact_points, forces))
         cloud.append(np.vstack([contact_points, d.xpos[1:]]))
     cloud = np.vstack(cloud)
     span = max(float(np.max(np.ptp(cloud, axis=0))), 1e-3)
     scale = 0.25 * span / fmax
-    cloud = np.vstack([cloud] + [c - scale * f for _, _, c, f in states])
+    cloud = np.vstack([cloud] + [c - scale * f for *_, c, f in states])
     cam = _camera(cloud, manifold.grasp.spec.planar)
     strip = Image.new("RGB", (width * len(states), height + 28), "white")
     draw = ImageDraw.Draw(strip)
@@ -157,19 +204,17 @@ def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int 
         font = ImageFont.load_default(size=18)
     except TypeError:  # Pillow < 10.1: the bitmap font
         font = ImageFont.load_default()
-    for i, (point, qpos, contact_points, forces) in enumerate(states):
+    for i, (caption, margins, qpos, contact_points, forces) in enumerate(states):
         d.qpos[:] = qpos
         mujoco.mj_forward(m, d)
         renderer.update_scene(d, camera=cam)
-        for c, F, margin in zip(contact_points, forces, point.margins):
-            fn = np.linalg.norm(F)
-            rgba = (0.9, 0.1, 0.1, 1) if margin < 0.01 * max(fn, 1e-12) else (1, 0.55, 0, 1)
-            _arrow(renderer.scene, c - scale * F, c, 0.01 * span, rgba)
+        for k, (c, F) in enumerate(zip(contact_points, forces)):
+            near = margins is not None and margins[k] < 0.01 * max(float(np.linalg.norm(F)), 1e-12)
+            _arrow(renderer.scene, c - scale * F, c, 0.01 * span, (0.9, 0.1, 0.1, 1) if near else (1, 0.55, 0, 1))
         strip.paste(Image.fromarray(renderer.render()), (i * width, 0))
-        draw.text((i * width + 8, height + 4), f"s = {point.s:.3g}", fill="black", font=font)
+        draw.text((i * width + 8, height + 4), caption, fill="black", font=font)
     renderer.close()
-    _save(strip, out)
-    return out
+    return strip
 
 
 def _world_forces(manifold, d, fc) -> tuple[np.ndarray, np.ndarray]:

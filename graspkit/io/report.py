@@ -1,0 +1,142 @@
+"""A report a person can send: one self-contained HTML page (images embedded, no external file)
+with the grasp's picture, its contacts, the FGM summary and subspace dimensions, a strip of
+pictures per subspace (each basis vector as motion and forces, as the paper's Fig. 3), the
+validation's convergence plot, the quality measures and a steered path.
+
+The plot is drawn with matplotlib (the ``report`` extra); the pictures with MuJoCo's renderer.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime
+import html
+import io
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .atomic import atomic_path, check_writable
+
+__all__ = ["write_report", "convergence_png", "REPORT_CSS"]
+
+REPORT_CSS = """body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1200px;color:#222}
+h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;font-size:.9em}td,th{border:1px solid #ddd;padding:.25em .6em;text-align:left}
+th{background:#f4f4f4}img{max-width:100%;border:1px solid #eee}.strip{overflow-x:auto}
+pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.85em}.note{color:#666;font-size:.9em}"""
+
+
+def _require_matplotlib():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ModuleNotFoundError:
+        raise InputError("graspkit report draws its plots with matplotlib (pip install 'graspkit[report]')") from None
+    return plt
+
+
+def _data_uri(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def _png(image) -> bytes:
+    buf = io.BytesIO()
+    image.save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def convergence_png(validation) -> bytes:
+    """The convergence plot: relative error against amplitude on log-log axes, a line per case and
+    variable (a colour per variable), and the expected slope 2 beside them."""
+    plt = _require_matplotlib()
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=110)
+    names = sorted({v for c in validation.cases for v, e in c.relative_error.items() if e is not None})
+    colors = {v: plt.cm.tab10(i % 10) for i, v in enumerate(names)}
+    top, amax, amin = 0.0, 0.0, np.inf
+    for case in validation.cases:
+        a = np.asarray(case.amplitudes, float)
+        for v, errs in case.relative_error.items():
+            e = np.asarray(errs, float) if errs is not None else None
+            if e is None or not np.all(e > 0):
+                continue
+            ax.loglog(a, e, "o-", color=colors[v], lw=1.4, ms=4, alpha=0.85,
+                      label=v if v not in ax.get_legend_handles_labels()[1] else None)
+            top, amax, amin = max(top, e.max()), max(amax, a.max()), min(amin, a.min())
+    if top > 0:
+        a = np.array([amin, amax])
+        ax.loglog(a, top * (a / amax) ** 2, "k--", lw=1.2, label="slope 2 (expected)")
+    ax.set_xlabel("amplitude")
+    ax.set_ylabel("relative error |sim - pred| / |pred|")
+    ax.set_title("validation: the prediction's error shrinks as amplitude squared")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _table(header: list[str], rows: list[list]) -> str:
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _vec(v, digits: int = 4) -> str:
+    return "[" + ", ".join(f"{float(x):.{digits}g}" for x in np.ravel(v)) + "]"
+
+
+def write_report(out: str | Path, *, grasp, result, picture, strips: dict, validation=None, path_picture=None,
+                 path_summary: str = "", notes=(), force: bool = False) -> Path:
+    """Write the page. ``picture`` and the ``strips`` values ({subspace name: image}) and
+    ``path_picture`` are PIL images; ``result`` is the :class:`graspkit.analysis.Analysis`."""
+    out = Path(out)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"{out}: a report is written as .html")
+    if out.exists() and not force:
+        raise InputError(f"{out} exists; refusing to overwrite it (pass --force)")
+    check_writable(out)
+    dec, cf, fgm = result.decomposition, result.canonical, result.fgm
+    parts = [f"<h1>graspkit report: {html.escape(str(grasp.spec.path))}</h1>",
+             f"<p class='note'>{datetime.date.today().isoformat()}; MJCF {html.escape(str(grasp.spec.mjcf))}; "
+             f"actuation {html.escape(' -> '.join(fgm.actuation.parts))}</p>",
+             "<h2>The grasp</h2>", f"<img alt='the grasp' src='{_data_uri(_png(picture))}'>",
+             "<p class='note'>Hand and object are drawn see-through, so that no arrow hides behind them.</p>"]
+    rows = [[c.index, c.hand_body, c.hand_geom, c.object_geom, c.model, _vec(c.point), _vec(c.normal), _vec(c.preload),
+             f"{c.friction[0]:g}"] for c in grasp.contacts]
+    parts += ["<h2>Contacts</h2>", _table(["#", "hand body", "hand geom", "object geom", "model", "point [m]",
+                                            "normal (into the object)", "preload fc0 [N]", "friction"], rows)]
+    summary = [["FGM", f"{fgm.shape[0]} x {fgm.shape[1]}, rank {dec.rank}"],
+               ["inputs", ", ".join(f"d{n}" for n in cf.inputs)],
+               ["cond(Phi_d*)", f"{cf.condition_number:.4g}"],
+               ["solution space", dec.solution_space_dim],
+               ["grasp compliance", _vec(np.ravel(cf.grasp_compliance))]]
+    subspaces = [[name, s.dim, getattr(dec.tasks.get(name), "description", "")] for name, s in dec.subspaces.items()]
+    parts += ["<h2>Fundamental Grasp Matrix</h2>", _table(["", ""], summary),
+              "<h3>Subspaces (Sec. 4)</h3>", _table(["subspace", "dimension", "definition"], subspaces)]
+    if strips:
+        parts.append("<h2>Basis vectors of the subspaces</h2><p class='note'>Each picture: the hand and object moved "
+                     "along one basis vector, the contact forces fc0 + alpha dfc (orange, ending on the contacts).</p>")
+        for name, image in strips.items():
+            parts += [f"<h3>{html.escape(name)} (dim {dec.subspaces[name].dim})</h3>",
+                      f"<div class='strip'><img alt='{html.escape(name)} basis' src='{_data_uri(_png(image))}'></div>"]
+    if validation is not None:
+        parts += ["<h2>Validation</h2>", f"<img alt='convergence plot' src='{_data_uri(convergence_png(validation))}'>",
+                  f"<pre>{html.escape(validation.report())}</pre>"]
+    if result.quality is not None:
+        parts += ["<h2>Quality</h2>", f"<pre>{html.escape(chr(10).join(result.quality.report_lines()))}</pre>"]
+    if path_picture is not None:
+        parts += ["<h2>A steered path (Sec. 5)</h2>", f"<p>{html.escape(path_summary)}</p>",
+                  f"<div class='strip'><img alt='steered path' src='{_data_uri(_png(path_picture))}'></div>"]
+    if notes:
+        parts += ["<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>"]
+    page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>graspkit report</title>"
+            f"<style>{REPORT_CSS}</style></head><body>{''.join(parts)}</body></html>")
+    with atomic_path(out) as tmp:
+        tmp.write_text(page, encoding="utf-8")
+    return out
