@@ -142,7 +142,8 @@ def log_convergence(rec, validation) -> None:
         color = PALETTE[names.index(v) % len(PALETTE)]
         worst = max((s for s in series if s[1] == v), key=lambda s: s[3].max())
         show = v not in labelled and worst[0] == case
-        labelled |= {v} if show else set()
+        if show:
+            labelled.add(v)
         rec.log(f"convergence/{_escape(case)}/{_escape(v)}", rr.LineStrips2D(
             [xy(np.log10(a), np.log10(e))], colors=[color], radii=0.6, labels=[v if show else f"{v} ({case})"],
             show_labels=show), static=True)

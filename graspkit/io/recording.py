@@ -252,7 +252,8 @@ class ValidationRecording:
         self._label = f"{label}@{amplitude:g}"
         escape = self.rec.rr.escape_entity_path_part
         self._case, self._amplitude = escape(label), escape(f"a={amplitude:g}")
-        self._cases.append(label) if label not in self._cases else None
+        if label not in self._cases:
+            self._cases.append(label)
         self.rec.set_time(0.0)
         d = self.replay.data
         d.qpos[:] = self.replay.qpos_ref
