@@ -122,7 +122,61 @@ def test_contacts_of_a_convex_pair_against_the_closed_form():
     grasp = load_grasp(Path(__file__).parent / "scenes" / "disc_pinch.toml", progress=lambda s: None)
     for c, sign in zip(grasp.contacts, (-1.0, 1.0)):
         assert abs(c.point[0] - sign * 0.0500002) < 1e-12
-        assert abs(c.point[1]) < 1e-7  # along the rim: the collider's own accuracy here (noted)
-        assert np.allclose(c.normal, [-sign, 0, 0], atol=1e-9)
+        assert abs(c.point[1]) < 1e-12 and abs(c.point[2]) < 1e-12  # along the rim too: the closed form
+        assert np.allclose(c.normal, [-sign, 0, 0], atol=1e-12)
         assert abs(c.distance - 4e-7) < 1e-12
     assert any("ccd_tolerance" in n and "from those at its default" in n for n in grasp.notes)
+    assert any("2 cylinder side contact(s) in closed form" in n for n in grasp.notes)
+
+
+def _cylinder_pair(kind: str, pose, size, cyl=(0.05, 0.02)):
+    """A cylinder (radius, half height) at the origin and a sphere or capsule at ``pose``."""
+    import mujoco
+
+    other = (f'<geom name="o" type="{kind}" size="{size}" pos="{pose[0]} {pose[1]} {pose[2]}" '
+             f'euler="{pose[3]} {pose[4]} {pose[5]}"/>')
+    xml = (f'<mujoco><worldbody><geom name="c" type="cylinder" size="{cyl[0]} {cyl[1]}"/>'
+           f'<body>{other}<freejoint/></body></worldbody></mujoco>')
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    m.geom_margin[:] = 0.01
+    mujoco.mj_forward(m, d)
+    return m, d
+
+
+@pytest.mark.parametrize("kind, pose, size", [
+    ("sphere", (0.0610, 0.0, 0.005, 0, 0, 0), "0.011"),                # a sphere on the side
+    ("capsule", (0.0, -0.0605, -0.004, 0, 90, 35), "0.01 0.03"),       # a tilted capsule on the side
+    ("capsule", (0.04, 0.0415, 0.0, 20, 0, 90), "0.008 0.02"),         # off the axis plane, turned
+])
+def test_cylinder_side_contacts_against_the_closed_form(kind, pose, size):
+    """The refined contact of a cylinder against a sphere or capsule, checked without its formula."""
+    from graspkit.scene.detection import DetectedContact
+    from graspkit.scene.refine import refine
+
+    m, d = _cylinder_pair(kind, pose, size)
+    assert d.ncon >= 1
+    con = d.contact[0]
+    frame = np.array(con.frame).reshape(3, 3)
+    sign = 1.0 if con.geom1 == 1 else -1.0  # normal from the hand (the other geom) into the object (the cylinder)
+    c = DetectedContact(1, 0, 1, 0, np.array(con.pos), sign * frame[0], sign * frame[1], float(con.dist), np.zeros(2))
+    r = refine(m, d, c)
+    assert r is not None
+    # independent checks: the gap against a dense sampling of the other geom's axis, the
+    # optimality of the normal (perpendicular to the axis where the nearest point is inside it),
+    # and the cylinder's surface point at radius R
+    half = d.geom_xmat[1].reshape(3, 3)[:, 2] * (m.geom_size[1][1] if kind == "capsule" else 0.0)
+    a, b = d.geom_xpos[1] - half, d.geom_xpos[1] + half
+    ts = np.linspace(0.0, 1.0, 2_000_001)
+    rho = np.hypot(a[0] + ts * (b - a)[0], a[1] + ts * (b - a)[1])
+    R, rr = m.geom_size[0][0], m.geom_size[1][0]
+    assert abs(r.distance - (rho.min() - R - rr)) < 1e-12
+    k = int(rho.argmin())
+    if 0 < k < ts.size - 1:
+        assert abs(r.normal @ (b - a)) < 1e-12 * np.linalg.norm(b - a)
+    assert abs(r.normal[2]) < 1e-15 and abs(np.linalg.norm(r.normal) - 1) < 1e-15
+    on_cylinder = r.point + 0.5 * r.distance * r.normal
+    assert abs(np.hypot(on_cylinder[0], on_cylinder[1]) - R) < 1e-15
+    nearest = a + ts[k] * (b - a)
+    assert np.linalg.norm(on_cylinder[:2] / R - nearest[:2] / np.hypot(*nearest[:2])) < 1e-6
+    assert np.linalg.norm(r.point - c.point) < 1e-5  # and MuJoCo's collider agrees to its tolerance

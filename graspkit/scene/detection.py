@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import SceneError
 from .mjcf import mj_name as _name
 from .mjcf import subtree as _subtree
+from .refine import refine
 
 __all__ = ["DetectedContact", "detect_contacts", "normal_stiffness", "pair_wrench"]
 
@@ -128,6 +129,14 @@ def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedCon
         shift = max((float(np.linalg.norm(fine[k] - coarse[k])) for k in fine if k in coarse), default=0.0)
         notes.append(f"contacts: points by MuJoCo's collider at ccd_tolerance {CCD_TOLERANCE * extent:.1e} "
                      f"({shift:.1e} from those at its default {tolerance:g})")
+        exact = [(i, refine(m, d, c)) for i, c in enumerate(found)]
+        exact = [(i, r) for i, r in exact if r is not None]
+        if exact:
+            moved = max(float(np.linalg.norm(r.point - found[i].point)) for i, r in exact)
+            for i, r in exact:
+                found[i] = r
+            notes.append(f"contacts: {len(exact)} cylinder side contact(s) in closed form ({moved:.1e} from the "
+                         "collider's points)")
     finally:
         m.geom_margin[:] = margin
         m.opt.ccd_tolerance, m.opt.ccd_iterations = tolerance, iterations
