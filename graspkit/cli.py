@@ -376,20 +376,18 @@ def cmd_symbolic(args) -> int:
         return 0
     print(f"cFGM of eq. (19) for {' -> '.join(result.actuation)}, inputs d{inputs[0]}, d{inputs[1]} (GEROME-B pivots: "
           + ", ".join(f"{e}/{v}" for e, v in result.pivots) + ")")
-    if args.expand:
-        text = result.text(latex=latex)
-    else:
-        text = result.shared(latex=latex)
+    text = result.text(latex=latex) if args.expand else result.shared(latex=latex)
+    if not args.expand:
         print("common sub-expressions (each named once; --expand writes every block out in full):")
         for name, expr in text["define"].items():
             print(f"  {name} = {expr}")
     for key in ("W", "R"):
         for x, expr in text[key].items():
             print(f"{key}_{x} = {expr}")
-    if inputs[0] == "w":
+    if inputs[0] == "w":  # in the same form as the blocks above
         import sympy
 
-        cg = result.grasp_compliance
+        cg = result.grasp_compliance if args.expand else (-result.shared_expressions()[1]["u"]).doit()
         print(f"C_g = -W_u = {sympy.latex(cg) if args.latex else sympy.sstr(cg)}")
     return 0
 

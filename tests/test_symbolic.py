@@ -146,7 +146,7 @@ def test_symbolic_cli_for_a_chain(capsys):
     assert "R.T*K_t" in doc["R"]["fc"] and "K_e" in doc["R"]["fc"]
     assert main(["symbolic", "--actuation", "hard_synergy"]) == 0
     out = capsys.readouterr().out
-    assert "hard_synergy, inputs dw, dsigma" in out and "C_g = -W_u = -(-G*K_c*G.T + U_g)**(-1)" in out
+    assert "hard_synergy, inputs dw, dsigma" in out and "C_g = -W_u = K_o**(-1)" in out  # a rigid hand: C_g = K_o^-1
     assert main(["symbolic", "--actuation", "compliant_synergy"]) == 2
     assert "compliant_synergy must follow hard_synergy" in capsys.readouterr().err
 
@@ -175,7 +175,8 @@ def test_the_shared_form_equals_the_numeric_canonical_form(symbolic, seed):
     sz = model.sizes
     sizes = {"c": sz["fc"], "n_q": sz["q"], "n_sigma": sz["sigma"], "n_w": sz["w"]}
     defs, W, R = symbolic[("w", "sigma_r")].shared_expressions()
-    assert defs and all(str(name).startswith("X") for name, _ in defs)
+    names = [str(name) for name, _ in defs]
+    assert names[:4] == ["K_o", "V", "P", "U"] and all(n.startswith("X") for n in names[4:])
     for name, expr in defs:  # each definition uses only the ones before it
         values[str(name)] = interpret(expr, values, sizes)
     for table, numeric in ((W, cf.W), (R, cf.R)):
@@ -187,8 +188,14 @@ def test_the_shared_form_equals_the_numeric_canonical_form(symbolic, seed):
 def test_symbolic_cli_prints_the_shared_form_and_progress(capsys):
     assert main(["symbolic"]) == 0
     captured = capsys.readouterr()
-    body = [line for line in captured.out.splitlines()[1:] if not line.startswith("C_g")]
+    body = captured.out.splitlines()[1:]
     assert "X1 = " in captured.out and "R_fc = " in captured.out and max(len(line) for line in body) < 120
+    # the README's notation: K_o, V, P, U, and R_f = -P (U + K_q)^-1 K_q S [S^T U (U + K_q)^-1 K_q S + ...]^-1 K_sigma
+    assert "  K_o = G*K_c*G.T - U_g" in body and "  V = K_o**(-1)*G*K_c*J" in body and "  P = K_c*(J - G.T*V)" in body
+    rf = next(line for line in body if line.startswith("R_fc = "))
+    x = rf.split("*K_q*S*")[1].split("*")[0]
+    assert rf == f"R_fc = -P*(K_q + U)**(-1)*K_q*S*{x}*K_sigma"
+    assert f"  {x} = (K_sigma + Sigma + S.T*U*(K_q + U)**(-1)*K_q*S)**(-1)" in body
     assert "symbolic GEROME-B: pivot 6/6" in captured.err
     assert main(["symbolic", "--expand"]) == 0
     expanded = capsys.readouterr().out

@@ -121,9 +121,11 @@ class SymbolicCanonical:
         show = sp.latex if latex else sp.sstr
         return {"W": {k: show(v) for k, v in self.W.items()}, "R": {k: show(v) for k, v in self.R.items()}}
 
-    def shared_expressions(self) -> tuple[list, dict, dict]:
-        """(definitions [(X_i, expression)], W, R): the blocks in terms of their common
-        sub-expressions, each named once (X1, X2, ...; a bare transpose is not named)."""
+    def shared_expressions(self, *, named: bool = True) -> tuple[list, dict, dict]:
+        """(definitions [(name, expression)], W, R): the blocks in terms of their common
+        sub-expressions, each named once: with ``named``, those that are the README's K_o, V, P,
+        U (:mod:`graspkit.algebra.symbolic_names`) by those names, the others X1, X2, ... (a bare
+        transpose is not named)."""
         import sympy as sp
 
         keys = [("W", k) for k in self.W] + [("R", k) for k in self.R]
@@ -142,7 +144,12 @@ class SymbolicCanonical:
         out = {"W": {}, "R": {}}
         for (t, k), expr in zip(keys, reduced):
             out[t][k] = expr.xreplace(trivial).xreplace(renumber)
-        return defs, out["W"], out["R"]
+        if not named:
+            return defs, out["W"], out["R"]
+        from .symbolic_names import name_shared
+
+        _, blocks = symbols(self.actuation or None)
+        return name_shared(defs, out["W"], out["R"], blocks, evaluate)
 
     def shared(self, *, latex: bool = False) -> dict:
         """:meth:`shared_expressions` as text: {"define": {name: text}, "W": {...}, "R": {...}}."""
