@@ -32,20 +32,11 @@ def refuse_existing(path, force: bool) -> None:
 
 
 def cmd_batch(args) -> int:
-    import signal
-
     from .batch import run_batch
 
-    def stop(signum, frame):  # SIGTERM as Ctrl-C: the finished rows are written
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, stop)
-    try:
-        report = run_batch(args.input, args.configs, output=args.output, engine=args.engine, workers=args.workers,
-                           address=args.address, quality=args.quality, resume=args.resume, force=args.force,
-                           chunk=args.chunk, row_budget=args.row_budget, progress=progress)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    report = run_batch(args.input, args.configs, output=args.output, engine=args.engine, workers=args.workers,
+                       address=args.address, quality=args.quality, resume=args.resume, force=args.force,
+                       chunk=args.chunk, row_budget=args.row_budget, progress=progress)  # Ctrl-C, SIGTERM: rows kept
     progress(report.summary())
     kept = f" ({report.skipped} from the earlier run kept)" if report.skipped else ""
     if report.interrupted:
@@ -129,7 +120,7 @@ def _report_path(manifold, result, report):
     along x growing to three times the largest preload (the path stops where a contact slips)."""
     import numpy as np
 
-    from .io.render import filmstrip
+    from .io.render import path_image
     from .sim.steering import LoadPath, ObjectMotion, steer
 
     kin = result.decomposition.subspaces.get("kinematic_grasp")
@@ -146,12 +137,10 @@ def _report_path(manifold, result, report):
         goal, what = LoadPath(load), "under a load along x (no controllable object motion)"
     report(f"steering {what}")
     path = steer(manifold, goal, budget=60.0)
-    picks = sorted({round(k * (len(path.points) - 1) / 4) for k in range(5)})
-    shots = [(path.points[k].values, f"s = {path.points[k].s:.3g}", path.points[k].margins) for k in picks]
     summary = (f"steered {what}: {path.goal}; {'reached' if path.reached else 'not reached'}"
                + (f"; stopped: {path.stopped}" if path.stopped else "") + f"; {len(path.points)} points "
                "(arrows: contact forces, red where a contact is within 1% of its friction cone)")
-    return filmstrip(manifold, shots, 320, 260), summary, []
+    return path_image(manifold, path, width=320, height=260), summary, []
 
 
 def cmd_view(args) -> int:

@@ -35,6 +35,7 @@ class WorkerLost(Exception):
 
 def _init(quality: bool, budget: float) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's to handle: it keeps the rows
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the driver's handler, inherited through fork: a worker ends
     _WORKER["analyzer"] = Analyzer(quality, budget)
 
 
@@ -85,9 +86,12 @@ class LocalEngine:
         return statistics.median(rounds)
 
     def close(self, *, cancel: bool = False) -> None:
-        if cancel:  # Ctrl-C: what is in flight is dropped, its workers stopped now
-            for p in list(getattr(self._pool, "_processes", {}).values()):
-                p.terminate()
+        workers = list((getattr(self._pool, "_processes", None) or {}).values())
+        if cancel:  # Ctrl-C: what is in flight is dropped, its workers killed now (the pool then sees them gone)
+            for p in workers:
+                p.kill()
+            for p in workers:
+                p.join(timeout=5)
         self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
 
 

@@ -37,17 +37,17 @@ from ..io.atomic import atomic_path, check_writable
 __all__ = ["schema_columns", "ResultWriter", "read_done", "OUTPUT_SUFFIXES"]
 
 OUTPUT_SUFFIXES = (".parquet", ".npz")
-SUBSPACES = ("internal", "pure_squeeze", "spurious_squeeze", "kinematic_grasp", "external_structural", "redundant_motions")
-CLASSES = ("graspable", "indeterminate", "defective", "redundant", "hyperstatic")
 
 
 def schema_columns(quality: bool) -> list[tuple[str, str]]:
     """(name, type) of every column, in order; types are pyarrow's names."""
+    from ..algebra.decomposition import TASKS
+    from ..quality.classification import CLASSES
     from ..quality.indices import QualityIndices
 
     cols = [("spec", "string"), ("config", "int64"), ("contacts", "int32"), ("fgm_rows", "int32"),
             ("fgm_cols", "int32"), ("rank", "int32"), ("condition_number", "float64"), ("solution_space_dim", "int32")]
-    cols += [(f"dim_{s}", "int32") for s in SUBSPACES]
+    cols += [(f"dim_{s}", "int32") for s in TASKS]
     cols += [("grasp_compliance", "list<float64>")]
     if quality:
         cols += [(f"quality_{f.name}", "float64") for f in fields(QualityIndices)]

@@ -6,13 +6,16 @@ costs at most 2% of its work, which keeps the whole cost of a chunk under 10% (n
 the last chunks leave workers idle; ``chunk`` fixes it instead). Workers start and import the
 analysis before the clock starts (``BatchReport.startup``). Faults: a chunk whose worker died is run again alone; alone, a chunk of
 several rows is split into single rows, and a single row that kills its worker is recorded as
-failed. Ctrl-C (or SIGTERM) stops the work and writes every finished row.
+failed. Ctrl-C (or SIGTERM) stops the work at the next wait and writes every finished row.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
 import statistics
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -125,10 +128,11 @@ def run_batch(source, configs=None, *, output: str | Path | None = None, engine:
     sink = writer.add if writer is not None else report.rows.extend
     start = time.perf_counter()
     try:
-        report.overhead = eng.ping()
-        start = time.perf_counter()
-        report.startup = start - begin
-        _schedule(eng, todo, sink, report, chunk, progress, start)
+        with _stop_on_signals() as stop:
+            report.overhead = eng.ping()
+            start = time.perf_counter()
+            report.startup = start - begin
+            _schedule(eng, todo, sink, report, chunk, progress, start, stop)
     except KeyboardInterrupt:
         report.interrupted = True
         report.elapsed = time.perf_counter() - start
@@ -141,7 +145,26 @@ def run_batch(source, configs=None, *, output: str | Path | None = None, engine:
     return report
 
 
-def _schedule(eng, todo: _Rows, sink, report: BatchReport, fixed: int | None, progress, start: float) -> None:
+@contextlib.contextmanager
+def _stop_on_signals():
+    """Ctrl-C and SIGTERM set an event that the scheduling loop looks at between waits: an
+    interrupt raised anywhere else (inside the pool's locks) could leave the pool hung."""
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    saved = {sig: signal.signal(sig, lambda signum, frame: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+    if stop.is_set():  # a signal during the ping, or after the last wait
+        raise KeyboardInterrupt
+
+
+def _schedule(eng, todo: _Rows, sink, report: BatchReport, fixed: int | None, progress, start: float,
+              stop: threading.Event | None = None) -> None:
     inflight: dict = {}  # handle -> (chunk, ran alone)
     suspects: deque[Chunk] = deque()
     times: deque[float] = deque(maxlen=256)
@@ -154,6 +177,8 @@ def _schedule(eng, todo: _Rows, sink, report: BatchReport, fixed: int | None, pr
         times.extend(r["seconds"] for r in rows if not r["error"])
 
     while todo.left or inflight or suspects:
+        if stop is not None and stop.is_set():
+            raise KeyboardInterrupt  # here, outside every lock of the engine
         if suspects:  # after a lost worker: one chunk at a time, so that a loss names its chunk
             if not inflight:
                 c = suspects.popleft()

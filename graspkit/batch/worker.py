@@ -57,7 +57,7 @@ class Analyzer:
         try:
             spec, template = self._template(chunk.spec)
         except Exception as exc:  # the spec fails in this worker: every row says why
-            return [self._failed(chunk.key, i, _message(exc), 0.0) for i in chunk.configs]
+            return [self._row_of(chunk.key, i, _message(exc), 0.0) for i in chunk.configs]
         return [self._row(spec, template, chunk.key, i, q) for i, q in zip(chunk.configs, chunk.qpos)]
 
     def _template(self, path: str):
@@ -69,7 +69,8 @@ class Analyzer:
             self._specs[path] = (spec, SceneTemplate.build(spec))
         return self._specs[path]
 
-    def _failed(self, key, index, error, seconds) -> dict:
+    def _row_of(self, key, index, error, seconds) -> dict:
+        """A result row's identity, its error (empty: none) and time; results are added to it."""
         return {"spec": key, "config": int(index), "error": error, "seconds": seconds, "worker": self.name}
 
     def _row(self, spec, template, key: str, index: int, qpos: np.ndarray) -> dict:
@@ -83,11 +84,11 @@ class Analyzer:
                 result = analyze(grasp.model, quality=self.quality,
                                  cones=grasp.friction_cones() if self.quality else None)
         except BudgetExceeded:
-            return self._failed(key, index, f"took longer than the row budget of {self.budget:g} s (--row-budget)",
+            return self._row_of(key, index, f"took longer than the row budget of {self.budget:g} s (--row-budget)",
                                 time.perf_counter() - start)
         except Exception as exc:
-            return self._failed(key, index, _message(exc), time.perf_counter() - start)
-        out = self._failed(key, index, "", time.perf_counter() - start)
+            return self._row_of(key, index, _message(exc), time.perf_counter() - start)
+        out = self._row_of(key, index, "", time.perf_counter() - start)
         out.update(result_columns(grasp, result))
         return out
 

@@ -39,6 +39,7 @@ from .blueprint import (
     validation_blueprint,
 )
 from .blueprint import camera as _camera
+from .render import basis_scale
 
 __all__ = ["RecordingError", "Recorder", "geom_mesh"]
 
@@ -306,13 +307,9 @@ def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) ->
     recorder.log_scene(m)
     recorder.text(f"subspace {subspace.name}: dim {subspace.dim} (zero: {', '.join(subspace.zero)}; "
                   f"non-zero: {', '.join(subspace.nonzero) or 'none'})")
-    J, G = grasp.model.J, grasp.model.G
     for k in range(subspace.dim):
         v = subspace.vector(k)
-        motion = max(float(np.max(np.abs(J @ v["q"]))), float(np.max(np.abs(G.T @ v["u"]))))
-        dforce = float(np.max(np.abs(v["fc"])))
-        alpha = min(0.05 * extent / motion if motion > 0 else np.inf, 0.5 * force / dforce if dforce > 0 else np.inf)
-        alpha = 1.0 if not np.isfinite(alpha) else alpha
+        alpha = basis_scale(grasp, v, extent)
         recorder.text(f"basis vector {k}: alpha = {alpha:.3g}; dq = {np.round(v['q'], 4).tolist()}, "
                       f"du = {np.round(v['u'], 4).tolist()}, dfc = {np.round(v['fc'], 4).tolist()}")
         for j in range(frames + 1):

@@ -151,26 +151,36 @@ def render_path(manifold, path, out: str | Path, *, frames: int = 5, width: int 
     out = _output(out, force)
     if frames < 1 or width < 16 or height < 16:
         raise GraspkitError(f"frames, width and height must be at least 1, 16 and 16; got {frames}, {width}, {height}")
+    _save(path_image(manifold, path, frames=frames, width=width, height=height), out)
+    return out
+
+
+def path_image(manifold, path, *, frames: int = 5, width: int = 480, height: int = 400):
+    """The filmstrip of :func:`render_path` as a PIL image."""
     picks = sorted({round(k * (len(path.points) - 1) / max(frames - 1, 1)) for k in range(frames)})
     shots = [(path.points[k].values, f"s = {path.points[k].s:.3g}", path.points[k].margins) for k in picks]
-    _save(filmstrip(manifold, shots, width, height), out)
-    return out
+    return filmstrip(manifold, shots, width, height)
+
+
+def basis_scale(grasp, v: dict, extent: float) -> float:
+    """alpha that makes a basis vector ``v`` (by variable) show: its motion 5% of the scene
+    ``extent``, or its force change half the largest preload, whichever comes first (1 if neither)."""
+    force = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
+    motion = max(float(np.max(np.abs(grasp.model.J @ v["q"]))), float(np.max(np.abs(grasp.model.G.T @ v["u"]))))
+    dforce = float(np.max(np.abs(v["fc"])))
+    alpha = min(0.05 * extent / motion if motion > 1e-12 else np.inf, 0.5 * force / dforce if dforce > 1e-12 else np.inf)
+    return 1.0 if not np.isfinite(alpha) else alpha
 
 
 def subspace_strip(manifold, subspace, *, width: int = 320, height: int = 260, most: int = 8):
     """A filmstrip (PIL image) of the first ``most`` basis vectors of ``subspace``, as the paper's
     Fig. 3: the hand and object moved by alpha (dq, du) and the contact forces fc0 + alpha dfc,
     alpha chosen so that the motion (5% of the scene) or the force change (half the preload) shows."""
-    grasp = manifold.grasp
     extent = float(manifold.model.stat.extent)
-    force = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
     shots = []
     for k in range(min(subspace.dim, most)):
         v = subspace.vector(k)
-        motion = max(float(np.max(np.abs(grasp.model.J @ v["q"]))), float(np.max(np.abs(grasp.model.G.T @ v["u"]))))
-        dforce = float(np.max(np.abs(v["fc"])))
-        alpha = min(0.05 * extent / motion if motion > 1e-12 else np.inf, 0.5 * force / dforce if dforce > 1e-12 else np.inf)
-        alpha = 1.0 if not np.isfinite(alpha) else alpha
+        alpha = basis_scale(manifold.grasp, v, extent)
         shots.append(({"q": alpha * v["q"], "u": alpha * v["u"], "fc": alpha * v["fc"]}, f"{subspace.name} {k + 1}", None))
     return filmstrip(manifold, shots, width, height)
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Classification", "classify", "null_space"]
+__all__ = ["CLASSES", "Classification", "classify", "null_space"]
 
 
 def null_space(A: np.ndarray) -> np.ndarray:
@@ -50,12 +50,11 @@ class Classification:
         return self.flags()
 
 
+#: SoftGrasp's classes, in order: null spaces of G, G^T, J^T, J and [J^T; G]
+CLASSES = ("graspable", "indeterminate", "defective", "redundant", "hyperstatic")
+
+
 def classify(G: np.ndarray, J: np.ndarray) -> Classification:
     G, J = np.asarray(G, dtype=float), np.asarray(J, dtype=float)
-    return Classification({
-        "graspable": null_space(G),
-        "indeterminate": null_space(G.T),
-        "defective": null_space(J.T),
-        "redundant": null_space(J),
-        "hyperstatic": null_space(np.vstack([J.T, G])),
-    })
+    return Classification(dict(zip(CLASSES, (null_space(G), null_space(G.T), null_space(J.T), null_space(J),
+                                             null_space(np.vstack([J.T, G]))))))
