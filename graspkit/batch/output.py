@@ -170,12 +170,6 @@ class ResultWriter:
         self._atomic.__exit__(None, None, None)
         return self.path
 
-    def abort(self) -> None:
-        """Drop the temporary file; the output path stays as it was."""
-        if self._writer is not None:
-            self._writer.close()
-        self._atomic.__exit__(InputError, InputError("aborted"), None)
-
 
 def _write_npz(path: Path, rows: list[dict], names: list[str]) -> None:
     rows = sorted(rows, key=lambda r: (r["spec"], r["config"]))

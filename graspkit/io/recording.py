@@ -194,7 +194,10 @@ class Recorder:
         return self
 
     def __exit__(self, kind, exc, tb) -> bool:
-        self.close() if kind is None else self.abort()
+        if kind is None:
+            self.close()
+        else:
+            self.abort()
         return False
 
     @property
