@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from graspkit import analysis
+from graspkit.errors import SimulationError
 from graspkit.scene.grasp import load_grasp
 from graspkit.sim.validation import validate
 
@@ -26,6 +27,10 @@ def needs(path: Path) -> None:
     for package in set(re.findall(r"pkg://([A-Za-z_0-9]+)/", xml.read_text())):
         if importlib.util.find_spec(package) is None:
             pytest.skip(f"{xml.name} needs the package {package} (pip install graspkit[hands])")
+
+
+def rolling(path: Path) -> bool:
+    return 'contact = "rolling"' in path.read_text()
 
 
 def test_there_are_models():
@@ -53,7 +58,9 @@ def test_spec_analyzes_with_full_row_rank(path):
     grasp = load_grasp(path, progress=lambda s: None)
     result = analysis.analyze(grasp.model, inputs=grasp.inputs)
     assert result.decomposition.rank == result.fgm.shape[0]
-    assert result.canonical.residual < 1e-10
+    # rolling contacts hold friction by springs STICKING_RATIO times the normal ones: Phi_d's condition grows with it
+    bound = 1e3 * np.finfo(float).eps * result.canonical.condition_number if rolling(path) else 1e-10
+    assert result.canonical.residual < bound
     assert result.decomposition.solution_space_dim == grasp.model.sizes["w"] + grasp.model.sizes[grasp.model.actuation.reference]
 
 
@@ -61,6 +68,10 @@ def test_spec_analyzes_with_full_row_rank(path):
 def test_spec_validates_by_simulation(path):
     needs(path)
     grasp = load_grasp(path, progress=lambda s: None)
+    if rolling(path):  # MuJoCo's contact mechanics: contacts mode validates them (test_contacts_mode.py)
+        with pytest.raises(SimulationError, match="--mode contacts"):
+            validate(grasp, amplitudes=(1e-2,))
+        return
     result = validate(grasp, amplitudes=(1e-2, 3e-3, 1e-3))
     assert result.all_settled and result.reference_residual < 1e-9 * max(1.0, float(abs(grasp.fc).max()))
     orders = [o for c in result.cases for o in c.order.values() if o is not None]

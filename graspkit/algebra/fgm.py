@@ -8,6 +8,7 @@ of MODEL_CONVENTIONS.md::
 and the equations (row blocks), in the order of eq. (14)::
 
     object_equilibrium   (2)        G dfc + U_g du + dw                       = 0
+                                    (+ Q_g dq for rolling contacts, whose points move with q)
     hand_equilibrium     (8)       -J^T dfc + dtau - U_j du - Q_j dq          = 0
     contact_law          (9)        dfc + K_c G^T du - K_c J dq               = 0
     joint_elasticity     (10)+(11)  dtau + K_q dq - K_q S dsigma              = 0
@@ -88,6 +89,8 @@ def assemble_fgm(model: GraspModel) -> FGM:
     eye = lambda key: np.eye(model.size_of[key])  # noqa: E731
     for e in act.equations:
         for variable, recipe in e.terms:
-            M[rows.slice(e.name), cols.slice(variable)] += recipe(params, eye)
+            term = recipe(params, eye)
+            if term is not None:  # an optional parameter the model does not have
+                M[rows.slice(e.name), cols.slice(variable)] += term
     M.setflags(write=False)
     return FGM(M, rows, cols, act)

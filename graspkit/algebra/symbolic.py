@@ -20,14 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.actuation import PARAMETERS, actuation, pivot_order
+from ..model.actuation import OPTIONAL_PARAMETERS, PARAMETERS, actuation, pivot_order
 from .canonical import check_inputs
 from .gerome import eliminate
 
 __all__ = ["SYMBOLS", "symbols", "symbolic_fgm", "SymbolicCanonical", "symbolic_gerome_b", "evaluate"]
 
 #: the names of the block symbols, as printed
-SYMBOLS = tuple(symbol for symbol, _, _ in PARAMETERS.values())
+SYMBOLS = tuple(symbol for name, (symbol, _, _) in PARAMETERS.items() if name not in OPTIONAL_PARAMETERS)
 
 
 def symbols(act=None):
@@ -38,7 +38,8 @@ def symbols(act=None):
     act = actuation(act) if act is not None else actuation()
     keys = _size_keys()
     sizes = {v: keys[k] for v, k in act.variables}
-    blocks = {symbol: sp.MatrixSymbol(symbol, keys[r], keys[c]) for symbol, (r, c), _ in PARAMETERS.values()}
+    blocks = {symbol: sp.MatrixSymbol(symbol, keys[r], keys[c]) for name, (symbol, (r, c), _) in PARAMETERS.items()
+              if name not in OPTIONAL_PARAMETERS}
     return sizes, blocks
 
 
@@ -55,13 +56,15 @@ def symbolic_fgm(act=None):
 
     act = actuation(act) if act is not None else actuation()
     _, blocks = symbols(act)
-    params = {name: blocks[symbol] for name, (symbol, _, _) in PARAMETERS.items()}
+    params = {name: blocks[symbol] for name, (symbol, _, _) in PARAMETERS.items() if name not in OPTIONAL_PARAMETERS}
     keys = _size_keys()
     eye = lambda key: sp.Identity(keys[key])  # noqa: E731
     table = {(e, v): None for e in act.equation_names for v in act.variable_names}
     for e in act.equations:
         for variable, recipe in e.terms:
             term = recipe(params, eye)
+            if term is None:  # an optional parameter (rolling contacts' Q_g): not in the paper's model
+                continue
             old = table[e.name, variable]
             table[e.name, variable] = term if old is None else (old + term).doit()
     return table

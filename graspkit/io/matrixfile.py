@@ -34,7 +34,7 @@ from .atomic import atomic_path, check_writable
 __all__ = ["check_npz", "MAX_ARRAY_BYTES", "kinematic_arrays", "REQUIRED", "OPTIONAL", "SUFFIXES", "NAME_SETS", "read_arrays", "load_matrix_file", "save_matrix_file"]
 
 REQUIRED = ("G", "J", "Kc", "Kq", "Ks")
-OPTIONAL = ("S", "Qj", "Uj", "Ug", "Sigma", "contact_sizes", "R", "Kt", "Ke", "actuation")
+OPTIONAL = ("S", "Qj", "Uj", "Ug", "Qg", "Sigma", "contact_sizes", "R", "Kt", "Ke", "actuation")
 SUFFIXES = (".npz", ".mat")
 _STIFFNESS = ("Kc", "Kq", "Ks", "Kt", "Ke")
 #: parameters an actuation chain cannot do without (the others have defaults)

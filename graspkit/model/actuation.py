@@ -72,6 +72,7 @@ PARAMETERS: dict[str, tuple[str, tuple[str, str], str]] = {
     "Qj": ("Q_j", ("q", "q"), "d(J^T fc)/dq (eq. 8)"),
     "Uj": ("U_j", ("q", "w"), "d(J^T fc)/du (eq. 8)"),
     "Ug": ("U_g", ("w", "w"), "d(G fc)/du (eq. 2)"),
+    "Qg": ("Q_g", ("w", "q"), "d(G fc)/dq: rolling contacts only (zero for the paper's material points)"),
     "Kq": ("K_q", ("q", "q"), "joint stiffness (eq. 10)"),
     "S": ("S", ("q", "sigma"), "synergy matrix (eq. 11)"),
     "Sigma": ("Sigma", ("sigma", "sigma"), "d(S^T tau)/dsigma (eq. 12)"),
@@ -80,6 +81,8 @@ PARAMETERS: dict[str, tuple[str, tuple[str, str], str]] = {
     "Kt": ("K_t", ("sigma", "sigma"), "tendon series stiffness"),
     "Ke": ("K_e", ("q", "q"), "return springs of the joints, in parallel with the tendons"),
 }
+#: parameters a model has only when it says so (the paper's eq. 14 has no such block)
+OPTIONAL_PARAMETERS = ("Qg",)
 PART_PARAMETERS = {
     "compliant_joints": ("Kq",),
     "hard_synergy": ("S", "Sigma"),
@@ -157,7 +160,8 @@ class Actuation:
 def _core() -> list[Equation]:
     return [
         Equation("object_equilibrium", "w", "(2)", (
-            ("fc", lambda p, I: p["G"]), ("u", lambda p, I: p["Ug"]), ("w", lambda p, I: I("w"))), "u", 3),
+            ("fc", lambda p, I: p["G"]), ("u", lambda p, I: p["Ug"]), ("q", lambda p, I: p.get("Qg")),
+            ("w", lambda p, I: I("w"))), "u", 3),
         Equation("hand_equilibrium", "q", "(8)", (
             ("fc", lambda p, I: -p["J"].T), ("tau", lambda p, I: I("q")), ("u", lambda p, I: -p["Uj"]),
             ("q", lambda p, I: -p["Qj"])), "tau", 1),

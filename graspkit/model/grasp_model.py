@@ -14,6 +14,8 @@ Ks        (#sigma, #sigma)   synergy stiffness K_sigma (eq. 13)
 Qj        (#q, #q)           d(J^T fc)/dq at constant fc (eq. 8)
 Uj        (#q, #w)           d(J^T fc)/du at constant fc (eq. 8)
 Ug        (#w, #w)           d(G fc)/du at constant fc (eq. 2)
+Qg        (#w, #q)           d(G fc)/dq at constant fc: rolling contacts only (None: the paper's
+                             material points, whose G does not depend on q)
 Sigma     (#sigma, #sigma)   d(S^T tau)/dsigma (eq. 12)
 R         (#sigma, #q)       tendon matrix of an adaptive synergy: tendon lengths R q
 Kt        (#sigma, #sigma)   tendon series stiffness of an adaptive synergy
@@ -81,6 +83,7 @@ class GraspModel:
     Uj: np.ndarray | None = None
     Ug: np.ndarray | None = None
     Sigma: np.ndarray | None = None
+    Qg: np.ndarray | None = None
     contact_sizes: Sequence[int] | None = None
     R: np.ndarray | None = None
     Kt: object = None
@@ -140,8 +143,9 @@ class GraspModel:
             ("Uj", (nq, nw), "(#q, #w)"),
             ("Ug", (nw, nw), "(#w, #w)"),
             ("Sigma", (ns, ns), "(#sigma, #sigma)"),
+            ("Qg", (nw, nq), "(#w, #q)"),
         ):
-            if name == "Sigma" and name not in act.parameters:
+            if (name == "Sigma" and name not in act.parameters) or (name == "Qg" and self.Qg is None):
                 continue
             value = getattr(self, name)
             set_(name, _array(np.zeros(shape) if value is None else value, name, shape, meaning))
@@ -185,8 +189,12 @@ class GraspModel:
         return R.shape[0]
 
     def parameters(self) -> dict[str, np.ndarray]:
-        """The matrices the actuation's equations use, by model attribute."""
-        return {n: getattr(self, n) for n in self.actuation.parameters}
+        """The matrices the actuation's equations use, by model attribute (and Q_g, when the
+        model has it)."""
+        out = {n: getattr(self, n) for n in self.actuation.parameters}
+        if self.Qg is not None:
+            out["Qg"] = self.Qg
+        return out
 
     @property
     def n_contacts(self) -> int:

@@ -22,7 +22,10 @@ import scipy.linalg
 
 from ..errors import StiffnessError
 
-__all__ = ["as_stiffness"]
+__all__ = ["as_stiffness", "sticking", "STICKING_RATIO"]
+
+#: the rolling-contact model's sticking directions: this many times the stiffest normal spring
+STICKING_RATIO = 1e6
 
 _SYMMETRY_RTOL = 1e-9
 _DEFINITENESS_RTOL = 1e-12
@@ -99,3 +102,29 @@ def _block_diag(blocks, *, name: str, sizes: list[int]) -> np.ndarray:
             raise StiffnessError(f"{name} block {i} has shape {block.shape}; expected ({size}, {size})")
         arrays.append(block)
     return scipy.linalg.block_diag(*arrays)
+
+
+def sticking(Kc: np.ndarray, normals: Sequence[np.ndarray], block_sizes: Sequence[int], moments: Sequence[np.ndarray],
+             length: float, ratio: float = STICKING_RATIO) -> tuple[np.ndarray, np.ndarray]:
+    """K_c of a contact model whose friction sticks: per contact the normal stiffness
+    k_i = n_i^T K_i n_i of ``Kc``'s block, every other component rigid.
+
+    ``normals`` are the unit normals in each block's components (zero where a component is not
+    a force), ``moments`` per block the mask of its moment components. A rigid direction is a
+    spring ``ratio`` times the stiffest normal one (times ``length``^2 for a moment, [N m/rad]):
+    the predictions then differ from the rigid limit by O(1 / ratio) of the normal compliance's
+    share. Returns (K_c, the normal stiffnesses)."""
+    sizes = [int(s) for s in block_sizes]
+    Kc = np.asarray(Kc, dtype=float)
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    k = np.array([float(n @ Kc[a:b, a:b] @ n) for n, a, b in zip(normals, starts[:-1], starts[1:])])
+    if k.size and np.min(k) <= 0:
+        raise StiffnessError(f"K_c has no normal stiffness at contact {int(np.argmin(k))} (n^T K_c n = {np.min(k):g})")
+    rigid = ratio * (float(np.max(k)) if k.size else 1.0)
+    blocks = []
+    for n, ki, size, moment in zip(normals, k, sizes, moments):
+        P = np.outer(n, n)
+        scale = np.where(np.asarray(moment, bool), length, 1.0)
+        blocks.append(ki * P + rigid * np.outer(scale, scale) * (np.eye(size) - P))
+    out = scipy.linalg.block_diag(*blocks) if blocks else np.zeros((0, 0))
+    return out, k

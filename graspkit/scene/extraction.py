@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 from .contact_models import selection
+from .rolling import RollingContacts
 
 __all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "jacobians", "extract"]
 
@@ -152,6 +153,7 @@ class _Batch:
             f6.append(c.B.T @ fc[start : start + c.size])
             start += c.size
         f6 = np.array(f6).reshape(n, 2, 3).transpose(0, 2, 1)  # (n, 3, 2): force, moment in frame axes
+        self.f6 = f6
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
         self.single = bool(np.all(self.obj == self.obj[0]))
         self.single_body = int(self.obj[0])
@@ -183,6 +185,20 @@ class _Batch:
         FM = (Ro @ self.f_ref).transpose(0, 2, 1).reshape(n * 6)
         return (FM @ self._jh)[kin.hand_dofs], (FM @ self._jo)[kin.object_dofs]
 
+    def generalized_rolling(self, kin: Kinematics, rolling: RollingContacts) -> tuple[np.ndarray, np.ndarray]:
+        """(J^T fc, G fc) of the rolling-contact model: fc in the re-detected frames, at the
+        re-detected points (:mod:`graspkit.scene.rolling`)."""
+        m, d = kin.model, kin.data
+        n = self.hand.size
+        points, normals = rolling.detect()
+        jac = mujoco.mj_jac
+        for (jp, jr, b), p in zip(self._calls_h, points):
+            jac(m, d, jp, jr, p, b)
+        for (jp, jr, b), p in zip(self._calls_o, points):
+            jac(m, d, jp, jr, p, b)
+        FM = (rolling.frames(normals) @ self.f6).transpose(0, 2, 1).reshape(n * 6)
+        return (FM @ self._jh)[kin.hand_dofs], (FM @ self._jo)[kin.object_dofs]
+
 
 @dataclass(frozen=True)
 class Extraction:
@@ -195,6 +211,7 @@ class Extraction:
     Ug: np.ndarray
     steps: np.ndarray  # (#q + #u,) the step used per dof [rad or m]
     error: dict  # name -> estimated max abs error (None without error_estimate)
+    Qg: np.ndarray | None = None  # d(G fc)/dq: rolling contacts only (material points: G has no q)
 
     def certificate(self) -> dict:
         return {
@@ -214,8 +231,11 @@ def extract(
     error_estimate: bool = True,
     point: str = "material",
     wrench: str = "world",
+    rolling: RollingContacts | None = None,
 ) -> Extraction:
-    """G, J at the reference and Q_j, U_j, U_g by central differences (see the module doc)."""
+    """G, J at the reference and Q_j, U_j, U_g by central differences (see the module doc);
+    with ``rolling`` the preload terms are those of the rolling-contact model (contacts
+    re-detected at every step, :mod:`graspkit.scene.rolling`)."""
     m = kin.model
     nq, nu = kin.hand_dofs.size, kin.object_dofs.size
     extent = float(m.stat.extent) or 1.0
@@ -234,6 +254,7 @@ def extract(
         Qj = np.zeros((nq, nq))
         Uj = np.zeros((nq, nu))
         Ug = np.zeros((nu, nu))
+        Qg = np.zeros((nu, nq))
         e = np.zeros(nq + nu)
         for k in range(nq + nu):
             h = steps[k] * scale
@@ -241,20 +262,22 @@ def extract(
             for sign in (1.0, -1.0):
                 e[k] = sign * h
                 kin.move(dphi=e)
-                vals.append(batch.generalized(kin, point))
+                vals.append(batch.generalized(kin, point) if rolling is None else batch.generalized_rolling(kin, rolling))
                 magnitude[0] = max(magnitude[0], *(float(np.max(np.abs(v))) if v.size else 0.0 for v in vals[-1]))
             e[k] = 0.0
             dtau = (vals[0][0] - vals[1][0]) / (2 * h)
             dw = (vals[0][1] - vals[1][1]) / (2 * h)
             if k < nq:
                 Qj[:, k] = dtau
+                Qg[:, k] = dw
             else:
                 Uj[:, k - nq] = dtau
                 Ug[:, k - nq] = dw
-        return Qj, Uj, Ug
+        return (Qj, Uj, Ug, Qg) if rolling is not None else (Qj, Uj, Ug)
 
+    names = ("Qj", "Uj", "Ug", "Qg") if rolling is not None else ("Qj", "Uj", "Ug")
     coarse = terms(1.0)
-    error = {"Qj": None, "Uj": None, "Ug": None}
+    error = dict.fromkeys(names)
     result = coarse
     if error_estimate:
         fine = terms(0.5)
@@ -263,11 +286,12 @@ def extract(
         floor = 8 * np.finfo(float).eps * magnitude[0] / (0.5 * float(np.min(steps))) if steps.size else 0.0
         error = {
             n: max(float(np.max(np.abs(f - c))) / 3, floor) if f.size else 0.0
-            for n, f, c in zip(("Qj", "Uj", "Ug"), fine, coarse)
+            for n, f, c in zip(names, fine, coarse)
         }
     kin.move()
-    Qj, Uj, Ug = result
+    Qj, Uj, Ug = result[:3]
+    Qg = result[3] if rolling is not None else None
     if wrench == "object":
         Ug = np.zeros_like(Ug)
         error["Ug"] = 0.0 if error_estimate else None
-    return Extraction(Gt.T.copy(), J, Qj, Uj, Ug, steps, error)
+    return Extraction(Gt.T.copy(), J, Qj, Uj, Ug, steps, error, Qg)

@@ -38,6 +38,7 @@ from .extraction import (
     extract,
     material_contacts,
 )
+from .rolling import rolling_contacts, sticking_stiffness
 from .scene import Scene, load_scene
 from .spec import GraspSpec, load_spec
 from .user_code import call_user_code, import_user_code
@@ -116,7 +117,8 @@ class Grasp:
             "reference_wrench": self.w0.tolist(),
             "stiffness_sources": {k: v for k, v in self.sources.items() if k != "actuation"},
             "actuation_source": self.sources.get("actuation"),
-            "conventions": {"jacobian": self.spec.conventions.jacobian, "wrench": self.spec.conventions.wrench},
+            "conventions": {"jacobian": self.spec.conventions.jacobian, "wrench": self.spec.conventions.wrench,
+                            "contact": self.spec.conventions.contact},
             "extraction": self.extraction.certificate(),
             "notes": list(self.notes),
             "report_lines": self.report_lines(),
@@ -147,16 +149,19 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
     fc_blocks = _preload(spec, scene, frames, material, notes)
     fc = np.concatenate(fc_blocks)
     kin = Kinematics(m, scene.qpos_ref, scene.hand_dofs, scene.object_dofs)
+    rolling = rolling_contacts(spec, scene, kin, material)
     ex = extract(
         kin, material, fc,
         step=spec.extraction.step, error_estimate=spec.extraction.error_estimate,
-        point=spec.conventions.jacobian, wrench=spec.conventions.wrench,
+        point=spec.conventions.jacobian, wrench=spec.conventions.wrench, rolling=rolling,
     )
     sources: dict[str, str] = {}
     Kc = _kc(spec, scene, material, sources)
+    if rolling is not None:
+        Kc = sticking_stiffness(spec, scene, material, Kc, sources, notes)
     params, synergy = _actuation(spec, scene, ex.J.T @ fc, sources, notes)
     try:
-        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, Kc=Kc, contact_sizes=sizes, **params)
+        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, Qg=ex.Qg, Kc=Kc, contact_sizes=sizes, **params)
     except InputError as exc:
         raise SpecError(f"{spec.path}: {exc}") from None
     w0 = -ex.G @ fc

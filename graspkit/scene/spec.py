@@ -66,6 +66,8 @@ field is validated with a message that names it and its valid values. The format
     [conventions]
     jacobian = "material"        # "material" | "coincident" (SoftGrasp)
     wrench = "world"             # "world" (U_g follows) | "object" (U_g = 0; SoftGrasp)
+    contact = "material"         # "material" (the paper's material points) | "rolling" (MuJoCo's
+                                 # contacts: re-detected points and normals, sticking friction)
 
     [extraction]
     step = 1e-3                  # central-difference step [rad], x model extent [m] for slides
@@ -105,6 +107,8 @@ __all__ = [
 REFERENCE_SOURCES = ("qpos0", "keyframe", "settle")
 PRELOAD_SOURCES = ("measured", "given", "zero")
 JACOBIAN_POINTS = ("material", "coincident")
+#: the contact model: the paper's material points, or MuJoCo's re-detected rolling contacts
+CONTACT_MECHANICS = ("material", "rolling")
 WRENCH_FRAMES = ("world", "object")
 
 
@@ -176,6 +180,7 @@ class InputSpec:
 class ConventionSpec:
     jacobian: str = "material"
     wrench: str = "world"
+    contact: str = "material"
 
 
 @dataclass(frozen=True)
@@ -347,8 +352,12 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
             ivalues[key] = np.atleast_1d(np.asarray(t.array(key), dtype=float)).ravel()
     inputs = InputSpec(wrench, second, ivalues)
 
-    t = Table(path, "conventions", doc.get("conventions", {}), ("jacobian", "wrench"))
-    conventions = ConventionSpec(t.choice("jacobian", "material", JACOBIAN_POINTS), t.choice("wrench", "world", WRENCH_FRAMES))
+    t = Table(path, "conventions", doc.get("conventions", {}), ("jacobian", "wrench", "contact"))
+    conventions = ConventionSpec(t.choice("jacobian", "material", JACOBIAN_POINTS), t.choice("wrench", "world", WRENCH_FRAMES),
+                                 t.choice("contact", "material", CONTACT_MECHANICS))
+    if conventions.contact == "rolling" and conventions.jacobian != "material":
+        raise SpecError(f"{path}: conventions.jacobian = {conventions.jacobian!r} is a material-point convention; the rolling "
+                        "contact model applies fc at the re-detected contact point (leave conventions.jacobian out)")
 
     t = Table(path, "extraction", doc.get("extraction", {}), ("step", "error_estimate"))
     step = t.number("step", None)

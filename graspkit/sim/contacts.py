@@ -39,11 +39,14 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import scipy.linalg
 
 from ..errors import SimulationError
 from ..scene.detection import pair_wrench
 from ..scene.grasp import Grasp
-from .settle import Replay, Settle
+from ..scene.rolling import rotation_between
+from .modes import ConstrainedModes, tangent_stiffness
+from .settle import Replay
 from .springs import SpringReplay
 
 __all__ = ["ContactReplay", "LIMITATIONS"]
@@ -54,51 +57,92 @@ LIMITATIONS = (
     "complete contacts is not represented, and friction creeps under a held tangential load (responses are "
     "differences to a baseline run over the same window); compare its agreement with spring mode's"
 )
+LIMITATIONS_ROLLING = (
+    "contacts mode, rolling-contact model: graspkit predicts MuJoCo's contact mechanics (re-detected points and "
+    "normals, sticking friction); friction creeps under a held tangential load (responses are differences to a "
+    "baseline run over the same window)"
+)
+#: defaults under which the bundled models agree (see the README's contacts-mode section)
+PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-6, 20
+NOSLIP_TOLERANCE, SOLVER_TOLERANCE = 1e-12, 1e-12
+#: friction this much harder than the normal direction: its creep under a held load then vanishes
+IMPRATIO = 1e7
+#: the time step, times 1 / omega of the fastest mode with sticking contacts (the fine one after a
+#: replay that did not settle)
+STEP_FRACTION, FINE_STEP_FRACTION = 0.1, 0.02
 CONDIM = {"hard_finger": 3, "soft_finger": 4, "complete": 6, "planar_hard_finger": 3, "planar_soft_finger": 4}
 
 
 class ContactReplay(SpringReplay):
     """Contacts-mode replay (see the module doc). ``impedance`` is d, ``friction`` the sliding
-    friction coefficient of every pair."""
+    friction coefficient of every pair, ``noslip`` MuJoCo's noslip iterations; a run settles by
+    spring mode's criterion (``tolerance`` of the input's displacement scale) within a window of
+    ``periods`` of the slowest mode."""
 
     mode = "contacts"
 
-    def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = 10.0,
-                 settle_fraction: float = 1e-2, **kwargs):
+    def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = PERIODS,
+                 tolerance: float = SETTLE_TOLERANCE, noslip: int = NOSLIP_ITERATIONS, **kwargs):
         if grasp.model.actuation.rigid:
             raise SimulationError(
                 f"contacts mode replays chains on free joints; the actuation {grasp.model.actuation.describe()} ties "
                 "the joints to the synergy (use spring mode)"
             )
-        self.impedance, self.friction = impedance, friction
-        self.settle_fraction = settle_fraction
-        super().__init__(grasp, **kwargs)
+        self.impedance, self.friction, self.noslip = impedance, friction, int(noslip)
+        self.rolling = grasp.spec.conventions.contact == "rolling"
+        self._sticking = _sticking_rows(grasp)
+        super().__init__(grasp, tolerance=tolerance, **kwargs)
+        self.periods = float(periods)
         self.window = periods * 2 * np.pi / self.omega_min
         self._baseline: Replay | None = None
-        self.notes.append(LIMITATIONS)
+        self.retried = 0  # replays run again at the fine step
+        self.notes.append(LIMITATIONS_ROLLING if self.rolling else LIMITATIONS)
+
+    def settings(self) -> str:
+        return (f"mode contacts ({'rolling' if self.rolling else 'material-point'} model), settled when the residual "
+                f"force and the velocity imply displacements below {self.tolerance:g} of the input's, within "
+                f"{self.periods:g} periods of the slowest mode ({self.window:.3g} s), time step {self.timestep:g} s, noslip "
+                f"iterations {self.noslip}, slowest/fastest mode {self.omega_min:.3g}/{self.omega_max:.3g} rad/s "
+                "(sticking contacts)")
+
+    def _damping_and_step(self) -> None:
+        """MuJoCo's mechanics: normal springs, sticking friction (:class:`ConstrainedModes`)."""
+        self._M = self._mass()
+        Kn, A = self._sticking
+        K = tangent_stiffness(self.grasp.model, self.network, Kc=Kn)
+        self.modes = ConstrainedModes(K, self._M, A)
+        self.omega_min, self.omega_max, self.C = self.modes.omega_min, self.modes.omega_max, self.modes.C
+        # MuJoCo's constraints are implicit; graspkit's explicit modal damping bounds the step
+        self.model.opt.timestep = STEP_FRACTION / self.omega_max
 
     def run(self, *, dw=None, dref=None, progress=None, on_frame=None, frame_every=None) -> Replay:
-        """The response to the input over the window: (run with input) - (baseline without)."""
+        """The response to the input, settled by spring mode's criterion within the window: (run
+        with input) - (baseline without), so that what the reference itself does cancels."""
         if self._baseline is None:
             self._baseline = self._window_run(None, None, progress, None, None)
         out = self._window_run(dw, dref, progress, on_frame, frame_every)
+        if not out.settle.settled:
+            # a larger input can set up an oscillation that the coarse step sustains: this one again, finer
+            coarse = self.timestep
+            self.model.opt.timestep = FINE_STEP_FRACTION / self.omega_max
+            try:
+                out = self._window_run(dw, dref, progress, on_frame, frame_every)
+            finally:
+                self.model.opt.timestep = coarse
+            if not self.retried:
+                self.notes.append(f"replays that did not settle at the time step {coarse:.3g} s ran again at "
+                                  f"{FINE_STEP_FRACTION / self.omega_max:.3g} s")
+            self.retried += 1
         outputs = {k: out.outputs[k] - self._baseline.outputs[k] for k in out.outputs}
-        dw0 = np.zeros_like(self.w0) if dw is None else np.asarray(dw, float)
-        ds0 = np.zeros(self.nref) if dref is None else np.asarray(dref, float)
-        scale = self.displacement_scale(dw0, ds0)
-        st = out.settle
-        settled = st.velocity_displacement <= self.settle_fraction * scale
-        return Replay(outputs, Settle(settled, st.time, st.steps, st.residual, st.velocity, st.residual_displacement,
-                                      st.velocity_displacement, self.settle_fraction * scale, st.wall_time))
+        return Replay(outputs, out.settle)
 
     def _window_run(self, dw, dref, progress, on_frame, frame_every) -> Replay:
-        saved = self.max_time, self.tolerance
-        self.max_time, self.tolerance = self.window, 0.0  # run the whole window
+        saved = self.max_time
+        self.max_time = self.window
         try:
-            return SpringReplay.run(self, dw=dw, dref=dref, progress=progress, on_frame=on_frame,
-                                    frame_every=frame_every)
+            return SpringReplay.run(self, dw=dw, dref=dref, progress=progress, on_frame=on_frame, frame_every=frame_every)
         finally:
-            self.max_time, self.tolerance = saved
+            self.max_time = saved
 
     # --- the model with calibrated contact pairs ----------------------------------------------------
     def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
@@ -124,9 +168,13 @@ class ContactReplay(SpringReplay):
         except ValueError as exc:
             raise SimulationError(f"contacts mode could not build its contact pairs: {str(exc).strip()}") from None
         m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-        m.opt.noslip_iterations = max(int(m.opt.noslip_iterations), 20)
-        m.opt.impratio = max(float(m.opt.impratio), 10.0)
-        self._pairs = pairs
+        m.opt.noslip_iterations = max(int(m.opt.noslip_iterations), self.noslip)
+        m.opt.noslip_tolerance = min(float(m.opt.noslip_tolerance), NOSLIP_TOLERANCE)
+        m.opt.tolerance = min(float(m.opt.tolerance), SOLVER_TOLERANCE)
+        m.opt.impratio = max(float(m.opt.impratio), IMPRATIO)
+        # the compiled model numbers its pairs in its own order: look each one up by its geoms
+        self._pairs = {key: next(p for p in range(m.npair) if {int(m.pair_geom1[p]), int(m.pair_geom2[p])} == set(key))
+                       for key in pairs}
         self._calibrate(m, grasp)
         return m
 
@@ -183,13 +231,17 @@ class ContactReplay(SpringReplay):
 
     # --- forces: MuJoCo's, measured ---------------------------------------------------------------
     def _contact_forces(self, qfrc: np.ndarray) -> np.ndarray:
-        """fc from MuJoCo's contacts (mj_contactForce), in graspkit's object-attached frames.
-        MuJoCo applies them itself; nothing is added to ``qfrc``."""
+        """fc from MuJoCo's contacts (mj_contactForce), in the validated model's frames: the
+        object-attached frames about the material points, or for the rolling model the frames
+        of MuJoCo's own contact (:mod:`graspkit.scene.rolling`) about its point. MuJoCo applies
+        the forces itself; nothing is added to ``qfrc``."""
         m, d = self.model, self.data
         scene = self.grasp.scene
         out = []
         for c, mc in zip(scene.contacts, self.contacts):
             Rc, p_o = self.forces.contact_frame(mc)
+            if self.rolling:
+                Rc, p_o = mujoco_contact_frame(d, c, mc, Rc, p_o)
             F, M = pair_wrench(m, d, c.hand_geom, c.object_geom, p_o)
             out.append(mc.B @ np.concatenate([Rc.T @ F, Rc.T @ M]))
         return np.concatenate(out)
@@ -214,3 +266,37 @@ class ContactReplay(SpringReplay):
         d.qfrc_applied[:] = qfrc
         mujoco.mj_forward(m, d)
         return float(np.max(np.abs(self._residual(d.qfrc_applied))))
+
+
+def _sticking_rows(grasp: Grasp) -> tuple[np.ndarray, np.ndarray]:
+    """(K_n, A): MuJoCo's contacts as springs along the normals alone (K_c's normal stiffness
+    n^T K_c n per contact) and the rows A over (q, u) of the directions its friction holds,
+    T_i (J_i dq - G_i^T du) = 0 with T_i the components orthogonal to the normal."""
+    gm = grasp.model
+    blocks, rows, start = [], [], 0
+    for c, mc in zip(grasp.contacts, grasp.material):
+        n = mc.B @ np.concatenate([mc.frame.T @ np.asarray(c.normal), np.zeros(3)])
+        sl = slice(start, start + mc.size)
+        start += mc.size
+        k = float(n @ gm.Kc[sl, sl] @ n)
+        blocks.append(k * np.outer(n, n))
+        T = scipy.linalg.null_space(n[None, :]).T
+        rows.append(T @ np.hstack([gm.J[sl], -gm.G.T[sl]]))
+    return scipy.linalg.block_diag(*blocks), np.vstack(rows)
+
+
+def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R_c, point) of the rolling model for MuJoCo's contact of the pair of ``c`` nearest the
+    material point ``p_o`` (:mod:`graspkit.scene.rolling`); ``Rc`` is the object-attached frame."""
+    best, where = None, np.inf
+    for k in range(d.ncon):
+        con = d.contact[k]
+        if {int(con.geom1), int(con.geom2)} == {c.hand_geom, c.object_geom}:
+            gap = float(np.sum((np.array(con.pos) - p_o) ** 2))
+            if gap < where:
+                best, where = con, gap
+    if best is None:
+        return Rc, p_o  # the pair separated: no force, the frame does not matter
+    n = np.array(best.frame[:3]) * (1.0 if int(best.geom2) == c.object_geom else -1.0)
+    turn = Rc @ mc.frame.T  # R_o R_o(0)^T
+    return rotation_between(turn @ np.asarray(c.normal), n) @ Rc, np.array(best.pos)

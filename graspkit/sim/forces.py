@@ -14,7 +14,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-__all__ = ["SpringForces", "rotvec"]
+from ..errors import SimulationError
+
+__all__ = ["SpringForces", "rotvec", "refuse_rolling"]
 
 
 def rotvec(R: np.ndarray) -> np.ndarray:
@@ -24,6 +26,15 @@ def rotvec(R: np.ndarray) -> np.ndarray:
     vec = np.zeros(3)
     mujoco.mju_quat2Vel(vec, quat, 1.0)
     return vec
+
+
+def refuse_rolling(grasp, what: str) -> None:
+    """Refuse a rolling-contact grasp where only the paper's material points are modelled."""
+    if grasp.spec is not None and grasp.spec.conventions.contact == "rolling":
+        raise SimulationError(
+            f"{what} models the paper's material-point contacts; {grasp.spec.path} uses the rolling-contact model "
+            "(conventions.contact = 'rolling'), whose predictions are MuJoCo's contact mechanics: validate them with "
+            "--mode contacts")
 
 
 class SpringForces:

@@ -43,7 +43,7 @@ from ..algebra.canonical import canonical_form
 from ..algebra.fgm import assemble_fgm
 from ..errors import InputError, SimulationError
 from ..scene.grasp import Grasp
-from .forces import SpringForces
+from .forces import SpringForces, refuse_rolling
 
 __all__ = ["Manifold", "Equilibrium", "EquilibriumError", "solve_equilibrium"]
 
@@ -81,6 +81,7 @@ class Manifold:
     def __init__(self, grasp: Grasp):
         if grasp.scene is None or not grasp.material:
             raise SimulationError("the equilibrium manifold needs a grasp extracted from an MJCF spec (graspkit.load_grasp)")
+        refuse_rolling(grasp, "the equilibrium manifold (statics, steering)")
         self.grasp = grasp
         gm, scene = grasp.model, grasp.scene
         self.fgm = fgm = assemble_fgm(gm)

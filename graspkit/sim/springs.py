@@ -33,13 +33,14 @@ import numpy as np
 from ..algebra.fgm import assemble_fgm
 from ..errors import SimulationError
 from ..scene.grasp import Grasp
-from .forces import SpringForces
+from .forces import SpringForces, refuse_rolling
 from .modes import Modes, contact_blocks, tangent_stiffness
 from .network import ActuationNetwork
 from .rigid import ReducedCoordinates
 from .settle import Replay, Settle, deviations, settle
 
 __all__ = ["SimulationError", "Settle", "Replay", "SpringReplay"]
+
 
 #: MuJoCo features the FGM does not model (graspkit applies its own springs and damping)
 _DISABLED = ("mjDSBL_ACTUATION", "mjDSBL_LIMIT", "mjDSBL_EQUALITY", "mjDSBL_FRICTIONLOSS", "mjDSBL_SPRING",
@@ -60,8 +61,8 @@ class SpringReplay:
     def __init__(self, grasp: Grasp, *, tolerance: float = 1e-9, max_time: float | None = None):
         if grasp.scene is None or not grasp.material:
             raise SimulationError("spring mode needs a grasp extracted from an MJCF spec (graspkit.load_grasp)")
-        self.grasp = grasp
-        self.notes: list[str] = []
+        refuse_rolling(grasp, "spring mode") if self.mode == "springs" else None
+        self.grasp, self.notes = grasp, []
         scene, gm = grasp.scene, grasp.model
         m = self._build_model(grasp)
         m.opt.gravity[:] = 0.0

@@ -1,0 +1,177 @@
+"""The rolling-contact model: the contact geometry MuJoCo's own contacts have.
+
+The paper's contacts are material points (:mod:`graspkit.scene.extraction`). MuJoCo re-detects
+its contacts at every step: the force acts at the point where the surfaces meet *now*, along the
+normal they have *now*, and a hand link rolling on the object moves that point over both
+surfaces. ``conventions.contact = "rolling"`` linearizes that model instead:
+
+- at every configuration (q, u) the contact of each hand/object geom pair is re-detected by
+  MuJoCo's collider (its midpoint p(q, u) and normal n(q, u), into the object);
+- the contact frame follows: R_c(q, u) = Rot(a -> n) R_o(u) R_o(0)^T R_c(0), with a the reference
+  normal carried by the object and Rot(a -> n) the smallest rotation taking a to n (for the
+  default normal-first frame the first axis is n itself; world-aligned frames turn with it);
+- fc has constant components in R_c(q, u) and acts at p(q, u) on both bodies.
+
+J and G at the reference equal the material-point model's (the two points coincide there); the
+preload terms Q_j, U_j, U_g differ by the curvature of the surfaces, which is what the
+re-detection carries. Differencing needs a collider that is smooth to rounding: MuJoCo computes
+sphere, capsule, box and plane pairs in closed form, and a cylinder's side contact with a sphere
+or a capsule has one here (:mod:`graspkit.scene.refine`); every other pair goes through the
+convex collider, whose points wander by ~1e-8 and would make the differences noise, so the
+rolling model refuses it.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..errors import InputError, SceneError, SpecError
+from ..model.stiffness import STICKING_RATIO, as_stiffness, sticking
+from .detection import DetectedContact
+from .refine import refine
+
+__all__ = ["CLOSED_FORM", "RollingContacts", "rotation_between", "rolling_contacts", "sticking_stiffness"]
+
+_G = mujoco.mjtGeom
+#: geom types whose pairs MuJoCo's collider computes in closed form
+CLOSED_FORM = frozenset({int(_G.mjGEOM_PLANE), int(_G.mjGEOM_SPHERE), int(_G.mjGEOM_CAPSULE), int(_G.mjGEOM_BOX)})
+_CYLINDER = int(_G.mjGEOM_CYLINDER)
+#: the re-detection margin, times the model's extent (the pairs are known: no false contacts)
+DETECTION_MARGIN = 1e-2
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking the unit vector ``a`` to the unit vector ``b``."""
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if c <= -1.0 + 1e-12:
+        raise SceneError("a rolling contact's normal turned over (more than 180 degrees from the reference)")
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+class RollingContacts:
+    """Re-detects the contacts of a grasp at the configuration of a
+    :class:`~graspkit.scene.extraction.Kinematics` (see the module doc).
+
+    ``detected`` are the scene's contacts at the reference (their geoms, points and normals),
+    ``contacts`` the matching material contacts (frames and component selections), ``margin`` the
+    detection margin; ``names`` label contacts in messages.
+    """
+
+    def __init__(self, kin, detected, contacts, margin: float, names=None):
+        m = kin.model
+        self.kin, self.detected, self.contacts = kin, list(detected), list(contacts)
+        self.names = list(names) if names is not None else [f"contact {i}" for i in range(len(self.detected))]
+        for i, c in enumerate(self.detected):
+            kinds = {int(m.geom_type[c.hand_geom]), int(m.geom_type[c.object_geom])}
+            if kinds <= CLOSED_FORM:
+                continue
+            if _CYLINDER in kinds and len(kinds - {_CYLINDER}) == 1 and kinds - {_CYLINDER} <= {2, 3}:
+                continue  # cylinder side contacts are refined in closed form (checked at every detection)
+            raise SceneError(
+                f"conventions.contact = 'rolling': {self.names[i]} is between geoms of types "
+                f"{', '.join(_type_name(k) for k in sorted(kinds))}, which MuJoCo's convex collider handles (its points "
+                "move by ~1e-8, too rough to difference); the rolling model supports planes, spheres, capsules and boxes, "
+                "and cylinder sides against spheres or capsules; use the material-point model (conventions.contact = "
+                "'material')")
+        # a difference step moves a point by up to ~1e-3 of the extent: keep the pair in range
+        self.margin = max(float(margin), DETECTION_MARGIN * float(m.stat.extent))
+        self._geoms = sorted({g for c in self.detected for g in (c.hand_geom, c.object_geom)})
+        self._pairs = [{c.hand_geom, c.object_geom} for c in self.detected]
+        self.normal_ref = np.array([c.normal for c in self.detected])
+        self.point_ref_obj = np.array([mc.r_object for mc in self.contacts])
+
+    # --- detection -------------------------------------------------------------------------
+    def _collide(self) -> None:
+        """MuJoCo's collider at the current kinematics, on the contact geoms alone."""
+        m, d = self.kin.model, self.kin.data
+        saved = (m.geom_contype.copy(), m.geom_conaffinity.copy(), m.geom_margin.copy(), int(m.opt.disableflags))
+        try:
+            m.geom_contype[:] = 0
+            m.geom_conaffinity[:] = 0
+            hand = [c.hand_geom for c in self.detected]
+            obj = [c.object_geom for c in self.detected]
+            m.geom_contype[hand] = 1
+            m.geom_conaffinity[obj] = 1
+            m.geom_margin[self._geoms] = np.maximum(saved[2][self._geoms], self.margin)
+            m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+            mujoco.mj_collision(m, d)
+        finally:
+            m.geom_contype[:], m.geom_conaffinity[:], m.geom_margin[:] = saved[:3]
+            m.opt.disableflags = saved[3]
+
+    def detect(self) -> tuple[np.ndarray, np.ndarray]:
+        """(points (n, 3), normals (n, 3) into the object) at the current kinematics."""
+        m, d = self.kin.model, self.kin.data
+        self._collide()
+        found: dict[frozenset, list] = {}
+        for k in range(d.ncon):
+            con = d.contact[k]
+            found.setdefault(frozenset((int(con.geom1), int(con.geom2))), []).append(k)
+        points, normals = np.zeros((len(self.detected), 3)), np.zeros((len(self.detected), 3))
+        for i, (c, mc) in enumerate(zip(self.detected, self.contacts)):
+            hits = found.get(frozenset((c.hand_geom, c.object_geom)), [])
+            if not hits:
+                raise SceneError(f"conventions.contact = 'rolling': {self.names[i]} separated within a difference step "
+                                 "(raise contacts.margin or lower extraction.step)")
+            body = c.object_body
+            expected = d.xpos[body] + d.xmat[body].reshape(3, 3) @ mc.r_object
+            k = min(hits, key=lambda k: float(np.sum((d.contact[k].pos - expected) ** 2)))
+            con = d.contact[k]
+            frame = np.array(con.frame).reshape(3, 3)
+            sign = 1.0 if int(con.geom2) == c.object_geom else -1.0
+            here = DetectedContact(c.hand_body, c.object_body, c.hand_geom, c.object_geom, np.array(con.pos),
+                                   sign * frame[0], sign * frame[1], float(con.dist), c.solref)
+            if _CYLINDER in (int(m.geom_type[c.hand_geom]), int(m.geom_type[c.object_geom])):
+                exact = refine(m, d, here)
+                if exact is None:
+                    raise SceneError(f"conventions.contact = 'rolling': {self.names[i]} is not a cylinder side contact "
+                                     "in closed form at a difference step (a rim or cap contact): use conventions.contact "
+                                     "= 'material'")
+                here = exact
+            points[i], normals[i] = here.point, here.normal
+        return points, normals
+
+    def frames(self, normals: np.ndarray) -> np.ndarray:
+        """(n, 3, 3) the contact frames R_c at the current kinematics (see the module doc)."""
+        d = self.kin.data
+        out = np.zeros((len(self.contacts), 3, 3))
+        for i, (mc, n) in enumerate(zip(self.contacts, normals)):
+            turn = d.xmat[mc.object_body].reshape(3, 3) @ self.kin.R_object_ref[mc.object_body].T
+            out[i] = rotation_between(turn @ self.normal_ref[i], n) @ turn @ mc.frame
+        return out
+
+
+def rolling_contacts(spec, scene, kin, material) -> RollingContacts | None:
+    """The spec's rolling contacts on ``kin`` (None for the material-point model)."""
+    if spec.conventions.contact != "rolling":
+        return None
+    names = [f"contact {i} ({scene.geom_name(c.hand_geom)} on {scene.geom_name(c.object_geom)})"
+             for i, c in enumerate(scene.contacts)]
+    try:
+        return RollingContacts(kin, scene.contacts, material, spec.contacts.margin, names)
+    except SceneError as exc:
+        raise SpecError(f"{spec.path}: {exc}") from None
+
+
+def sticking_stiffness(spec, scene, material, Kc, sources, notes) -> np.ndarray:
+    """The rolling model's K_c: the normal springs of ``Kc``, friction (and torsion) sticking."""
+    sizes = [mc.size for mc in material]
+    normals = [mc.B @ np.concatenate([mc.frame.T @ c.normal, np.zeros(3)]) for c, mc in zip(scene.contacts, material)]
+    try:
+        full = as_stiffness(Kc, name="stiffness.kc", block_sizes=sizes)
+        moments = [np.argmax(mc.B, axis=1) >= 3 for mc in material]
+        out, k = sticking(full, normals, sizes, moments, float(scene.model.stat.extent))
+    except InputError as exc:
+        raise SpecError(f"{spec.path}: {exc}") from None
+    sources["Kc"] += (f"; rolling contacts: normal springs n^T K_c n ({', '.join(f'{x:.4g}' for x in k)}), the tangential "
+                      f"and moment directions sticking (rigid: {STICKING_RATIO:g} x the stiffest normal spring, x extent^2 for moments)")
+    notes.append("contacts: rolling-contact model (conventions.contact = 'rolling'): points and normals re-detected in "
+                 "every difference step, friction and torsion sticking as MuJoCo's with noslip")
+    return out
+
+
+def _type_name(k: int) -> str:
+    return mujoco.mjtGeom(k).name.removeprefix("mjGEOM_").lower()
