@@ -140,7 +140,7 @@ def test_contacts_mode_calibrates_normal_stiffness_and_says_what_it_cannot_repre
     v = validate(grasp, mode="contacts", replay=replay, cases=[("squeeze", np.zeros(6), np.ones(2))],
                  amplitudes=(1e-2, 1e-3))
     assert v.mode == "contacts"
-    assert any("no tangential spring" in n and "creeps" in n for n in v.notes)
+    assert any("friction sticks without a tangential spring" in n and "model difference" in n for n in v.notes)
     # squeezing along the normals: MuJoCo's contacts agree with eq. (18)
     assert max(v.cases[0].relative_error["fc"]) < 1e-3
     assert max(v.cases[0].relative_error["q"]) < 1e-3

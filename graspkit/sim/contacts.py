@@ -5,31 +5,22 @@ collision off) whose normal stiffness equals K_c's: with solref = (-K, -B) and a
 impedance solimp = (d, d, ...), MuJoCo's static normal force is K depth / ((1 - d) A), with A
 the constraint's ``efc_diagA`` at the reference, so K = k_n (1 - d) A for a normal stiffness
 k_n = n^T K_c n. A pair margin of fc0_n / k_n makes the reference carry the normal preload.
-Elliptic cones with noslip iterations keep friction from creeping under a held load.
+Elliptic cones, noslip iterations and a friction impedance ratio of :data:`IMPRATIO` make the
+friction stick: MuJoCo's soft friction has no position term, so under a held tangential load it
+creeps (measured on the seed power grasp pushed along x: 3e-7 m/s with impratio 10 and 20 noslip
+iterations, an error of 1e-2 after a window of 30 s; none left at 1e7).
 
-What this mode cannot represent, and why its agreement is reported separately:
+MuJoCo's mechanics is the rolling-contact model (:mod:`graspkit.scene.rolling`): contacts
+re-detected every step, friction (and torsion, condim 4) sticking without a spring. For a
+rolling grasp the replay measures fc in that model's frames, about MuJoCo's contact points; for
+a material-point grasp in the object-attached frames about the material points, and the
+validation reports how far the two models' predictions are apart. The replay's damping and
+step come from the modes of the grasp with the sticking directions held rigid
+(:class:`~graspkit.sim.modes.ConstrainedModes`).
 
-- MuJoCo's friction has no tangential spring: tangential contact compliance (the tangential
-  part of K_c) is replaced by an almost rigid friction constraint;
-- contacts are re-detected every step, so contact points roll and slide over the surfaces
-  instead of staying material points. This changes first-order preload effects too: on a pinch
-  under gravity, pushing along the pinch axis, the model (and spring mode) tilts the box by
-  -8e-6 rad per 3.8e-3 N through the moment of the weight-carrying friction forces at their
-  material points; MuJoCo, whose friction acts at the re-detected contact points, does not tilt
-  it (2e-8), while the displacement along the push agrees to 0.15%;
-- soft-finger and complete contacts' moment stiffness is not represented (condim 4/6 adds
-  torsional friction, again without a spring).
-
-- friction creeps: MuJoCo's soft friction lets a held tangential load slide slowly even with
-  noslip iterations (measured on a pinch grasp under gravity: 8e-7 m/s with 20 noslip
-  iterations, 3.5 cm/s without), so a grasp that leans on friction has no strict static
-  equilibrium here.
-
-Because of the creep, a contacts-mode run simulates a fixed window (``periods`` of the slowest
-mode) and reports the *difference* between the run with the input and a baseline run without
-it: the creep cancels to first order. A run counts as settled when the motion left at the end
-of the window, |v| / omega_min, is below ``settle_fraction`` of the input's displacement scale;
-the residual and velocity are reported either way.
+A run settles by spring mode's criterion within a window of ``periods`` of the slowest mode, and
+reports the *difference* to a baseline run without the input (what the reference does by itself
+cancels). A run that does not settle at the coarse step is run again at a finer one.
 
 Joint and synergy springs and the external wrench are those of spring mode
 (:class:`graspkit.sim.springs.SpringReplay`).
@@ -52,15 +43,13 @@ from .springs import SpringReplay
 __all__ = ["ContactReplay", "LIMITATIONS"]
 
 LIMITATIONS = (
-    "contacts mode: MuJoCo's friction has no tangential spring (the tangential part of K_c is not represented), "
-    "contact points roll and slide instead of staying material points, and moment stiffness of soft-finger or "
-    "complete contacts is not represented, and friction creeps under a held tangential load (responses are "
-    "differences to a baseline run over the same window); compare its agreement with spring mode's"
+    "contacts mode on the material-point model: MuJoCo's contact points roll (re-detected every step) and its friction "
+    "sticks without a tangential spring, so the replay follows the rolling-contact model; the 'model difference' line "
+    "says how far the two models' predictions are apart"
 )
 LIMITATIONS_ROLLING = (
     "contacts mode, rolling-contact model: graspkit predicts MuJoCo's contact mechanics (re-detected points and "
-    "normals, sticking friction); friction creeps under a held tangential load (responses are differences to a "
-    "baseline run over the same window)"
+    "normals, sticking friction); responses are differences to a baseline run without the input"
 )
 #: defaults under which the bundled models agree (see the README's contacts-mode section)
 PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-6, 20

@@ -30,7 +30,7 @@ import numpy as np
 from ..algebra.canonical import canonical_form
 from ..algebra.decomposition import decompose
 from ..algebra.fgm import assemble_fgm
-from ..errors import InputError
+from ..errors import GraspkitError, InputError
 from ..scene.grasp import Grasp
 
 __all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
@@ -66,6 +66,8 @@ class Case:
     pred: tuple[dict, ...] = field(repr=False, default=())
     label: str = ""
     reference: str = "sigma_r"
+    #: contacts mode on the material-point model: variable -> ||pred - pred_rolling|| / ||pred_rolling||
+    model_difference: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
@@ -77,6 +79,7 @@ class Case:
             "order": self.order,
             "settled": list(self.settled),
             "residual": list(self.residual),
+            **({"model_difference": self.model_difference} if self.model_difference else {}),
         }
 
 
@@ -86,11 +89,14 @@ class Validation:
     cases: tuple[Case, ...]
     reference_residual: float
     notes: tuple[str, ...] = ()
+    #: max |J^T fc0, G fc0|: the scale of the reference residual
+    preload_scale: float = 0.0
 
     def to_dict(self) -> dict:
         return {
             "mode": self.mode,
             "reference_residual": self.reference_residual,
+            "preload_scale": self.preload_scale,
             "notes": list(self.notes),
             "cases": [c.to_dict() for c in self.cases],
             "disagreements": self.disagreements(),
@@ -119,7 +125,9 @@ class Validation:
 
     def report(self) -> str:
         how = "statics (Newton on the equilibrium manifold)" if self.mode == "statics" else f"simulation ({self.mode} mode)"
-        lines = [f"validation by {how}, reference residual {self.reference_residual:.1e}"]
+        lines = [f"validation by {how}, reference residual {self.reference_residual:.1e}"
+                 + (f" ({self.reference_residual / self.preload_scale:.1e} of the preload's generalized forces)"
+                    if self.preload_scale > 0 else "")]
         lines += [f"note: {n}" for n in self.notes]
         replayed = "solved" if self.mode == "statics" else "simulated"
         for c in self.cases:
@@ -137,6 +145,18 @@ class Validation:
                                   else "(linear to the replay's precision)")
                     lines.append(f"  d{v:6s} relative error {errs}   order {order:.2f}" if order is not None
                                  else f"  d{v:6s} relative error {errs}   {unresolved}")
+                if v in c.model_difference and c.model_difference[v] is not None:
+                    lines[-1] += f"   (rolling model: {c.model_difference[v]:.1e} apart)"
+        pairs = [(d, c.relative_error[v][-1]) for c in self.cases for v, d in c.model_difference.items()
+                 if v != "fc" and d is not None and c.relative_error.get(v) is not None]
+        if pairs:
+            explained = all(abs(e - d) <= 0.25 * d + 10 * WRONG_ERROR for d, e in pairs)
+            lines.append(("model difference: the replay's errors are the models' difference (the linearization is right, spring "
+                          "mode checks it): " if explained else "model difference: ")
+                         + f"the material-point model's displacements and torques differ from the rolling-contact model's "
+                         f"(MuJoCo's contact mechanics: re-detected points, sticking friction) by up to "
+                         f"{max(d for d, _ in pairs):.1e} here, relative (dfc are in different frames); set conventions.contact "
+                         "= 'rolling' to validate that model against MuJoCo")
         wrong = self.disagreements()
         lines.append(f"verdict: the prediction disagrees with the replay ({len(wrong)} variable(s) converge with order "
                      f"< {WRONG_ORDER:g} at errors above {WRONG_ERROR:g})" if wrong else
@@ -248,6 +268,11 @@ def validate(
     if precision is None:
         precision = getattr(replay, "precision", PRECISION)
     cases = list(unit_cases(grasp) if cases is None else cases)
+    rolling, extra_notes = None, ()
+    if mode == "contacts" and grasp.spec is not None and grasp.spec.conventions.contact == "material":
+        rolling, why = rolling_canonical(grasp)
+        if rolling is None:
+            extra_notes = (f"the rolling-contact model of this grasp cannot be built, so its difference is not shown: {why}",)
     results = []
     total = len(cases) * len(amplitudes)
     done = 0
@@ -278,7 +303,29 @@ def validate(
             floor = [precision * (reach * a if negligible else n) for n, a in zip(norms, amplitudes)]
             resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
+        difference = {}
+        if rolling is not None:
+            other = rolling.response({"w": dw, ref: dsr})
+            unit_pred = cf.response({"w": dw, ref: dsr})
+            for v in variables:
+                n = float(np.linalg.norm(other[v]))
+                difference[v] = float(np.linalg.norm(unit_pred[v] - other[v])) / n if n > NEGLIGIBLE else None
         results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,
-                            tuple(sims), tuple(preds), label, ref))
-    notes = tuple(getattr(replay, "notes", ()))
-    return Validation(mode, tuple(results), replay.reference_residual(), notes)
+                            tuple(sims), tuple(preds), label, ref, difference))
+    notes = tuple(getattr(replay, "notes", ())) + extra_notes
+    scale = float(np.max(np.abs(np.concatenate([grasp.model.J.T @ grasp.fc, grasp.model.G @ grasp.fc]))))
+    return Validation(mode, tuple(results), replay.reference_residual(), notes, scale)
+
+
+def rolling_canonical(grasp: Grasp):
+    """(canonical form of the rolling-contact model of the same spec, None) or (None, why not)."""
+    import dataclasses
+
+    from ..scene.grasp import load_grasp
+
+    spec = grasp.spec
+    try:
+        other = load_grasp(dataclasses.replace(spec, conventions=dataclasses.replace(spec.conventions, contact="rolling")))
+        return canonical_form(assemble_fgm(other.model)), None
+    except GraspkitError as exc:
+        return None, str(exc)

@@ -1,0 +1,49 @@
+"""Contacts mode: MuJoCo's own contacts against the rolling-contact model, and the material-point
+model's difference from it reported beside its errors."""
+
+from pathlib import Path
+
+import numpy as np
+
+from graspkit.cli import main
+from graspkit.scene.grasp import load_grasp
+from graspkit.sim.contacts import ContactReplay
+from graspkit.sim.validation import unit_cases, validate
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+
+
+def test_the_rolling_seed_synergy_grasp_agrees_with_mujoco_to_second_order():
+    grasp = load_grasp(MODELS / "seed_power_grasp_synergy_rolling.toml", progress=lambda s: None)
+    replay = ContactReplay(grasp)
+    # the pairs are looked up by their geoms (the compiled model orders them its own way)
+    assert replay.reference_residual() < 1e-12 * float(np.max(np.abs(grasp.fc)))
+    v = validate(grasp, mode="contacts", replay=replay)
+    assert v.all_settled and not v.disagreements()
+    for case in v.cases:
+        for var in ("fc", "u"):
+            if case.relative_error[var] is not None:
+                assert case.relative_error[var][-1] <= 1e-2, (case.label, var)
+                assert case.order[var] is not None and case.order[var] >= 1.8, (case.label, var, case.order[var])
+    assert "settled when the residual force and the velocity imply displacements below" in replay.settings()
+
+
+def test_the_fully_actuated_rolling_seed_settles_at_a_larger_amplitude_too():
+    """At amplitude 1e-2 closing one joint sets up an oscillation that the coarse step keeps
+    alive: the replay is run again at the fine one and then agrees."""
+    grasp = load_grasp(MODELS / "seed_power_grasp_rolling.toml", progress=lambda s: None)
+    replay = ContactReplay(grasp)
+    cases = [c for c in unit_cases(grasp) if c[0] in ("dsigma_r[0]", "dw[2]")]
+    v = validate(grasp, mode="contacts", replay=replay, cases=cases)
+    assert v.all_settled and not v.disagreements()
+    assert min(o for c in v.cases for k, o in c.order.items() if k in ("fc", "u") and o is not None) >= 1.8
+
+
+def test_the_material_point_model_is_told_how_far_it_is_from_mujocos_mechanics(capsys):
+    spec = str(MODELS / "seed_power_grasp_synergy.toml")
+    code = main(["validate", spec, "--mode", "contacts", "--dw", "1,0,0", "--amplitudes", "0.003,0.001"])
+    out = capsys.readouterr().out
+    assert code == 1  # it does disagree with MuJoCo ...
+    # ... by what the two models differ, which the report says
+    assert "(rolling model:" in out
+    assert "model difference: the replay's errors are the models' difference (the linearization is right" in out
