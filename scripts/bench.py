@@ -21,7 +21,10 @@ installed, the Shadow hand):
   small dense algebra on one BLAS thread, graspkit._threads; floor and analysis are timed so);
 - replay_springs_s, replay_statics_s: one validation replay of the first reference-input
   direction at amplitude 1e-2, by spring-mode simulation (settled to its tolerance) and by
-  Newton on the equilibrium manifold (to a relative residual of 1e-12), set-up excluded.
+  Newton on the equilibrium manifold (to a relative residual of 1e-12), set-up excluded;
+- contacts: contacts mode on the rolling seed grasps (MuJoCo's own contacts): per replay of every
+  unit input at amplitude 1e-3 (settled to 1e-6 of the response, the baseline run excluded), its
+  steps, and the whole default validation (every unit input at three amplitudes, with baseline).
 """
 
 from __future__ import annotations
@@ -44,15 +47,20 @@ from graspkit.batch import run_batch
 from graspkit.model.grasp_model import GraspModel
 from graspkit.scene.extraction import Kinematics, extract
 from graspkit.scene.grasp import load_grasp
+from graspkit.sim.contacts import ContactReplay
 from graspkit.sim.manifold import Manifold, solve_equilibrium
 from graspkit.sim.springs import SpringReplay
-from graspkit.sim.validation import unit_cases
+from graspkit.sim.validation import unit_cases, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {
     "seed_power_grasp_synergy": ROOT / "models" / "seed_power_grasp_synergy.toml",
     "tripod_hand": ROOT / "models" / "tripod_hand.toml",
     "shadow_hand_grasp": ROOT / "models" / "shadow_hand_grasp.toml",
+}
+CONTACTS = {
+    "seed_power_grasp_synergy_rolling": ROOT / "models" / "seed_power_grasp_synergy_rolling.toml",
+    "seed_power_grasp_rolling": ROOT / "models" / "seed_power_grasp_rolling.toml",
 }
 
 
@@ -119,6 +127,24 @@ def replays(grasp, repeat: int) -> tuple[float, float]:
     return t_springs, t_statics
 
 
+def contacts_mode(spec) -> dict:
+    """Contacts-mode replays of a rolling grasp (see the module doc)."""
+    grasp = load_grasp(spec, progress=lambda s: None)
+    replay = ContactReplay(grasp)
+    replay.run()  # the baseline, once per replay object
+    times, steps = [], []
+    for _, dw, dref in unit_cases(grasp):
+        start = time.perf_counter()
+        out = replay.run(dw=1e-3 * dw, dref=1e-3 * dref)
+        times.append(time.perf_counter() - start)
+        steps.append(out.settle.steps)
+    start = time.perf_counter()
+    v = validate(grasp, mode="contacts")
+    whole = time.perf_counter() - start
+    return {"replay_s": float(np.median(times)), "replay_steps": int(np.median(steps)), "validation_s": whole,
+            "agrees": not v.disagreements() and v.all_settled, "time_step_s": replay.timestep}
+
+
 def batches(spec, qpos, engines) -> dict:
     """grasps/s per core of ``graspkit batch`` for each engine with 1 and 2 workers, and each
     engine's round trip per chunk (engine start-up excluded; the workers' first rows, which
@@ -179,9 +205,16 @@ def main() -> int:
                 print(f"{'':28s} batch {engine:5s} " + "   ".join(
                     f"{w} worker(s) {b['grasps_per_s_per_core']:6.1f} grasps/s/core (chunks of {b['chunk_rows']:g}, "
                     f"round trip {b['overhead_per_chunk_s'] * 1e3:.2f} ms)" for w, b in by.items()))
+    contacts = {}
+    for name, spec in CONTACTS.items():
+        contacts[name] = c = contacts_mode(spec)
+        if not args.json:
+            print(f"{name:34s} contacts mode: {c['replay_s'] * 1e3:7.1f} ms per replay ({c['replay_steps']} steps of "
+                  f"{c['time_step_s'] * 1e3:.2f} ms), validation {c['validation_s']:5.1f} s, "
+                  + ("agrees" if c["agrees"] else "DISAGREES"))
     threads = blas_threads()
     if args.json:
-        print(json.dumps({"cases": results, "threads": threads}, indent=1))
+        print(json.dumps({"cases": results, "contacts": contacts, "threads": threads}, indent=1))
     else:
         print("threads: " + ", ".join(f"{t['library']} {t['num_threads']}" for t in threads)
               + " outside graspkit's calls; inside them one BLAS thread (graspkit._threads)")

@@ -15,10 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_models import SPECS, needs
+from test_models import MODELS, SPECS, needs, rolling
+
+MATERIAL = [p for p in SPECS if not rolling(p)]  # the manifold models material points
 
 from graspkit import assemble_fgm, load_grasp
-from graspkit.errors import InputError
+from graspkit.errors import InputError, SimulationError
 from graspkit.scene.spec import load_spec
 from graspkit.sim.manifold import EquilibriumError, Manifold, solve_equilibrium
 from graspkit.sim.springs import SpringReplay
@@ -53,7 +55,7 @@ def central_jacobian(manifold: Manifold, h: float = 1e-6) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+@pytest.mark.parametrize("path", MATERIAL, ids=[p.name for p in MATERIAL])
 def test_the_manifolds_jacobian_at_the_reference_is_the_fgm(path):
     grasp = grasp_of(path)
     manifold = Manifold(grasp)
@@ -97,7 +99,7 @@ def _groups(values: dict, names) -> tuple[list[str], list[str]]:
     return disp, [n for n in names if n not in disp]
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+@pytest.mark.parametrize("path", MATERIAL, ids=[p.name for p in MATERIAL])
 def test_newton_agrees_with_the_settled_spring_replay(path):
     grasp = grasp_of(path)
     manifold, replay = Manifold(grasp), SpringReplay(grasp)
@@ -117,7 +119,7 @@ def test_newton_agrees_with_the_settled_spring_replay(path):
             assert diff < 1e-8, f"{path.name} {label}: d{n} differs by {diff:.1e} of its group's scale"
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+@pytest.mark.parametrize("path", MATERIAL, ids=[p.name for p in MATERIAL])
 def test_validation_by_statics_converges_with_order_two(path):
     grasp = grasp_of(path)
     result = validate(grasp, mode="statics", amplitudes=(1e-2, 3e-3, 1e-3))
@@ -149,3 +151,9 @@ def test_a_large_input_needs_the_jacobian_at_the_current_point():
     linear = manifold.predict(np.zeros(3), np.array([3.0]))
     x = np.concatenate([eq.values[n] for n in manifold.dependent.names])
     assert np.linalg.norm(x - linear) > 1e-2 * np.linalg.norm(x)
+
+
+def test_the_manifold_refuses_a_rolling_grasp():
+    grasp = load_grasp(MODELS / "seed_power_grasp_synergy_rolling.toml", progress=lambda s: None)
+    with pytest.raises(SimulationError, match="material-point contacts.*--mode contacts"):
+        Manifold(grasp)

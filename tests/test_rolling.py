@@ -208,3 +208,19 @@ def test_a_mesh_pair_is_refused(tmp_path):
                     '[preload]\nsource = "zero"\n[stiffness]\nkc = 100.0\nkq = 10.0\n[conventions]\ncontact = "rolling"\n')
     with pytest.raises(SpecError, match="convex collider.*conventions.contact = 'material'"):
         load_grasp(spec)
+
+
+def test_an_over_constrained_sticking_grasp_is_said_to_be_one():
+    """The tripod's distal links touch the ball twice each: with friction and torsion sticking,
+    friction forces are indeterminate and friction alone locks the ball in most directions, which
+    the analysis says rather than presenting the sticking springs' numbers as MuJoCo's."""
+    from pathlib import Path
+
+    from graspkit.scene.grasp import load_grasp
+
+    grasp = load_grasp(Path(__file__).resolve().parents[1] / "models" / "tripod_hand_rolling.toml", progress=lambda s: None)
+    notes = " ".join(grasp.notes)
+    assert "the 18 sticking directions have rank 13: 5 combination(s) of the friction forces are statically indeterminate" in notes
+    assert "sticking friction alone locks 4 of the object's 6 directions" in notes
+    seed = load_grasp(Path(__file__).resolve().parents[1] / "models" / "seed_power_grasp_synergy_rolling.toml")
+    assert not any("sticking directions have rank" in n or "locks" in n for n in seed.notes)

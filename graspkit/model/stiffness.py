@@ -22,7 +22,7 @@ import scipy.linalg
 
 from ..errors import StiffnessError
 
-__all__ = ["as_stiffness", "sticking", "STICKING_RATIO"]
+__all__ = ["as_stiffness", "sticking", "sticking_rows", "STICKING_RATIO"]
 
 #: the rolling-contact model's sticking directions: this many times the stiffest normal spring
 STICKING_RATIO = 1e6
@@ -128,3 +128,15 @@ def sticking(Kc: np.ndarray, normals: Sequence[np.ndarray], block_sizes: Sequenc
         blocks.append(ki * P + rigid * np.outer(scale, scale) * (np.eye(size) - P))
     out = scipy.linalg.block_diag(*blocks) if blocks else np.zeros((0, 0))
     return out, k
+
+
+def sticking_rows(J: np.ndarray, G: np.ndarray, normals: Sequence[np.ndarray], block_sizes: Sequence[int]) -> np.ndarray:
+    """The rows A over (q, u) of the directions sticking friction holds: per contact
+    T_i (J_i dq - G_i^T du) = 0, T_i the components orthogonal to its normal ``normals[i]``."""
+    rows, start = [], 0
+    for n, size in zip(normals, block_sizes):
+        sl = slice(start, start + int(size))
+        start += int(size)
+        T = scipy.linalg.null_space(np.asarray(n, float)[None, :]).T
+        rows.append(T @ np.hstack([J[sl], -G.T[sl]]))
+    return np.vstack(rows) if rows else np.zeros((0, J.shape[1] + G.shape[0]))

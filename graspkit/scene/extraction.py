@@ -25,6 +25,11 @@ the estimated error of the plain difference at h/2 and a bound for the extrapola
 less than the rounding error of the differences (8 eps |J^T fc, G fc| / (h/2)).
 Default steps: h = 1e-3 with the error estimate (the extrapolation is O(h^4)), 1e-5 without.
 With ``wrench="object"`` w is expressed in the object-attached frame and U_g = 0.
+
+With ``rolling`` (:mod:`graspkit.scene.rolling`, ``conventions.contact = "rolling"``) the same
+differences are taken with the contacts re-detected at every perturbed configuration: fc is held
+in the re-detected frames and acts at the re-detected points, and Q_g = d(G fc)/dq is returned
+too (zero for material points, whose G does not depend on q).
 """
 
 from __future__ import annotations

@@ -158,7 +158,7 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
     sources: dict[str, str] = {}
     Kc = _kc(spec, scene, material, sources)
     if rolling is not None:
-        Kc = sticking_stiffness(spec, scene, material, Kc, sources, notes)
+        Kc = sticking_stiffness(spec, scene, material, Kc, sources, notes, ex.J, ex.G)
     params, synergy = _actuation(spec, scene, ex.J.T @ fc, sources, notes)
     try:
         model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, Qg=ex.Qg, Kc=Kc, contact_sizes=sizes, **params)

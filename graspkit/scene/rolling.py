@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError, SceneError, SpecError
-from ..model.stiffness import STICKING_RATIO, as_stiffness, sticking
+from ..model.stiffness import STICKING_RATIO, as_stiffness, sticking, sticking_rows
 from .detection import DetectedContact
 from .refine import refine
 
@@ -156,8 +156,9 @@ def rolling_contacts(spec, scene, kin, material) -> RollingContacts | None:
         raise SpecError(f"{spec.path}: {exc}") from None
 
 
-def sticking_stiffness(spec, scene, material, Kc, sources, notes) -> np.ndarray:
-    """The rolling model's K_c: the normal springs of ``Kc``, friction (and torsion) sticking."""
+def sticking_stiffness(spec, scene, material, Kc, sources, notes, J=None, G=None) -> np.ndarray:
+    """The rolling model's K_c: the normal springs of ``Kc``, friction (and torsion) sticking;
+    with J and G, ``notes`` say where the sticking directions over-constrain the grasp."""
     sizes = [mc.size for mc in material]
     normals = [mc.B @ np.concatenate([mc.frame.T @ c.normal, np.zeros(3)]) for c, mc in zip(scene.contacts, material)]
     try:
@@ -170,6 +171,35 @@ def sticking_stiffness(spec, scene, material, Kc, sources, notes) -> np.ndarray:
                       f"and moment directions sticking (rigid: {STICKING_RATIO:g} x the stiffest normal spring, x extent^2 for moments)")
     notes.append("contacts: rolling-contact model (conventions.contact = 'rolling'): points and normals re-detected in "
                  "every difference step, friction and torsion sticking as MuJoCo's with noslip")
+    if J is not None and G is not None:
+        notes.extend(_constraint_notes(sticking_rows(J, G, normals, sizes), G.shape[0]))
+    return out
+
+
+#: singular values of the sticking rows below this (relative) count as dependent
+DEPENDENT = 1e-6
+
+
+def _constraint_notes(A: np.ndarray, nu: int) -> list[str]:
+    """What the sticking directions A (rows over (q, u), the last ``nu`` the object's) leave:
+    indeterminate forces, object directions that friction alone locks."""
+    if not A.size:
+        return []
+    s = np.linalg.svd(A, compute_uv=False)
+    rank = int(np.sum(s > DEPENDENT * s[0]))
+    rows, n = A.shape
+    out = []
+    if rank < rows:
+        out.append(f"contacts: the {rows} sticking directions have rank {rank}: {rows - rank} combination(s) of the friction "
+                   "forces are statically indeterminate; the model resolves them by its equal sticking springs, MuJoCo "
+                   "by its solver, so those parts of dfc are not MuJoCo's (contacts mode will not agree on them)")
+    Vt = np.linalg.svd(A)[2]
+    free = Vt[rank:].T  # the motions the sticking directions leave
+    movable = int(np.linalg.matrix_rank(free[n - nu:], tol=DEPENDENT)) if free.size else 0
+    if movable < nu:
+        out.append(f"contacts: sticking friction alone locks {nu - movable} of the object's {nu} directions (the motions it "
+                   f"leaves move the object in {movable}): there its displacements are those of the sticking springs, "
+                   "not MuJoCo's")
     return out
 
 

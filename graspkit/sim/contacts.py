@@ -33,6 +33,7 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import SimulationError
+from ..model.stiffness import sticking_rows
 from ..scene.detection import pair_wrench
 from ..scene.grasp import Grasp
 from ..scene.rolling import rotation_between
@@ -141,6 +142,8 @@ class ContactReplay(SpringReplay):
         spec = scene.mjspec.copy()
         for geom in spec.geoms:
             geom.contype, geom.conaffinity = 0, 0
+        for pair in list(spec.pairs):  # the MJCF's own pairs (e.g. hand/hand): the model has none of them
+            spec.delete(pair)
         pairs = {}
         for i, (c, info) in enumerate(zip(scene.contacts, grasp.contacts)):
             key = (c.hand_geom, c.object_geom)
@@ -148,7 +151,9 @@ class ContactReplay(SpringReplay):
                 names = [self._geom_name(spec, scene, g, i) for g in key]
                 pair = spec.add_pair(geomname1=names[0], geomname2=names[1])
                 pair.condim = CONDIM[info.model]
-                pair.friction = [self.friction, self.friction, 0.005, 1e-4, 1e-4]
+                # torsional and rolling friction as generous as the sliding one over the scene's extent: all stick
+                reach = self.friction * float(scene.model.stat.extent)
+                pair.friction = [self.friction, self.friction, reach, reach, reach]
                 pair.solref = [-1.0, -1.0]
                 pair.solimp = [self.impedance, self.impedance, 0.001, 0.5, 2.0]
                 pairs[key] = len(pairs)
@@ -259,19 +264,17 @@ class ContactReplay(SpringReplay):
 
 def _sticking_rows(grasp: Grasp) -> tuple[np.ndarray, np.ndarray]:
     """(K_n, A): MuJoCo's contacts as springs along the normals alone (K_c's normal stiffness
-    n^T K_c n per contact) and the rows A over (q, u) of the directions its friction holds,
-    T_i (J_i dq - G_i^T du) = 0 with T_i the components orthogonal to the normal."""
+    n^T K_c n per contact) and the rows A over (q, u) of the directions its friction holds
+    (:func:`graspkit.model.stiffness.sticking_rows`)."""
     gm = grasp.model
-    blocks, rows, start = [], [], 0
-    for c, mc in zip(grasp.contacts, grasp.material):
-        n = mc.B @ np.concatenate([mc.frame.T @ np.asarray(c.normal), np.zeros(3)])
+    normals = [mc.B @ np.concatenate([mc.frame.T @ np.asarray(c.normal), np.zeros(3)])
+               for c, mc in zip(grasp.contacts, grasp.material)]
+    blocks, start = [], 0
+    for n, mc in zip(normals, grasp.material):
         sl = slice(start, start + mc.size)
         start += mc.size
-        k = float(n @ gm.Kc[sl, sl] @ n)
-        blocks.append(k * np.outer(n, n))
-        T = scipy.linalg.null_space(n[None, :]).T
-        rows.append(T @ np.hstack([gm.J[sl], -gm.G.T[sl]]))
-    return scipy.linalg.block_diag(*blocks), np.vstack(rows)
+        blocks.append(float(n @ gm.Kc[sl, sl] @ n) * np.outer(n, n))
+    return scipy.linalg.block_diag(*blocks), sticking_rows(gm.J, gm.G, normals, [mc.size for mc in grasp.material])
 
 
 def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
