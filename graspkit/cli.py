@@ -82,7 +82,7 @@ def _parser() -> argparse.ArgumentParser:
         "analyze",
         help="FGM, canonical form and solution-space decomposition of a grasp",
         description="Analyze a grasp given as a spec (.toml beside an MJCF scene) or as a matrix file "
-        "(.npz or .mat holding G, J, S, Kc, Kq, Ks and optionally Qj, Uj, Ug, Sigma; or another actuation "
+        "(.npz or .mat holding G, J, S, Kc, Kq, Ks and optionally Qj, Uj, Ug, Sigma, Qg; or another actuation "
         "chain's matrices, see graspkit.io.matrixfile).",
     )
     a.add_argument("file", metavar="FILE", help="grasp spec (.toml) or matrix file (.npz, .mat)")

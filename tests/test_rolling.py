@@ -224,3 +224,16 @@ def test_an_over_constrained_sticking_grasp_is_said_to_be_one():
     assert "sticking friction alone locks 4 of the object's 6 directions" in notes
     seed = load_grasp(Path(__file__).resolve().parents[1] / "models" / "seed_power_grasp_synergy_rolling.toml")
     assert not any("sticking directions have rank" in n or "locks" in n for n in seed.notes)
+
+
+def test_q_g_travels_through_a_matrix_file(tmp_path):
+    from pathlib import Path
+
+    from graspkit.cli import main
+    from graspkit.io.matrixfile import load_matrix_file
+    from graspkit.scene.grasp import load_grasp
+
+    spec = Path(__file__).resolve().parents[1] / "models" / "seed_power_grasp_synergy_rolling.toml"
+    assert main(["extract", str(spec), "-o", str(tmp_path / "m.npz")]) == 0
+    model = load_matrix_file(tmp_path / "m.npz")
+    assert np.array_equal(model.Qg, load_grasp(spec).model.Qg) and np.max(np.abs(model.Qg)) > 1.0

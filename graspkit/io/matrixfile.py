@@ -1,12 +1,13 @@
 """Matrix files: a grasp model stored as named arrays in ``.npz`` or MATLAB ``.mat``.
 
 Array names: ``G, J, Kc, Kq, Ks`` (required), ``S`` (default identity: fully actuated),
-``Qj, Uj, Ug, Sigma`` (default zero) and ``contact_sizes`` (c_i per contact, needed for
-per-contact stiffness blocks; default one block). Another actuation chain is named by a string
-array ``actuation`` (e.g. ``"compliant_joints,adaptive_synergy"``; default the soft synergy)
-and brings its own parameters instead of ``Kq, Ks, S, Sigma``: ``R, Kt`` (required) and ``Ke``
-for an adaptive synergy, ``Kq`` for compliant joints, ``Ks`` for a compliant synergy, ``S``
-and ``Sigma`` for a hard synergy (see :mod:`graspkit.model.actuation`). Stiffnesses may be stored as a scalar, a
+``Qj, Uj, Ug, Sigma`` (default zero), ``Qg`` (rolling contacts only; default none) and
+``contact_sizes`` (c_i per contact, needed for per-contact stiffness blocks; default one block).
+Another actuation chain is named by a string array ``actuation`` (e.g.
+``"compliant_joints,adaptive_synergy"``; default the soft synergy) and brings its own
+parameters instead of ``Kq, Ks, S, Sigma``: ``R, Kt`` (required) and ``Ke`` for an adaptive
+synergy, ``Kq`` for compliant joints, ``Ks`` for a compliant synergy, ``S`` and ``Sigma`` for a
+hard synergy (see :mod:`graspkit.model.actuation`). Stiffnesses may be stored as a scalar, a
 vector (diagonal, or one value per contact), a (ncontacts, c_i, c_i) stack or a full matrix.
 ``.npz`` files are read with ``allow_pickle=False``: an array of Python objects is refused,
 never unpickled.
