@@ -66,7 +66,8 @@ class Case:
     pred: tuple[dict, ...] = field(repr=False, default=())
     label: str = ""
     reference: str = "sigma_r"
-    #: contacts mode on the material-point model: variable -> ||pred - pred_rolling|| / ||pred_rolling||
+    #: contacts mode on the material-point model: variable -> ||pred - pred_rolling|| / ||pred|| (the
+    #: relative error the replay would show if MuJoCo followed the rolling model exactly)
     model_difference: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -150,7 +151,7 @@ class Validation:
         pairs = [(d, c.relative_error[v][-1]) for c in self.cases for v, d in c.model_difference.items()
                  if v != "fc" and d is not None and c.relative_error.get(v) is not None]
         if pairs:
-            explained = all(abs(e - d) <= 0.25 * d + 10 * WRONG_ERROR for d, e in pairs)
+            explained = all(abs(e - d) <= 0.1 * d + 10 * WRONG_ERROR for d, e in pairs)
             lines.append(("model difference: the replay's errors are the models' difference (the linearization is right, spring "
                           "mode checks it): " if explained else "model difference: ")
                          + f"the material-point model's displacements and torques differ from the rolling-contact model's "
@@ -308,7 +309,7 @@ def validate(
             other = rolling.response({"w": dw, ref: dsr})
             unit_pred = cf.response({"w": dw, ref: dsr})
             for v in variables:
-                n = float(np.linalg.norm(other[v]))
+                n = float(np.linalg.norm(unit_pred[v]))
                 difference[v] = float(np.linalg.norm(unit_pred[v] - other[v])) / n if n > NEGLIGIBLE else None
         results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,
                             tuple(sims), tuple(preds), label, ref, difference))
