@@ -222,6 +222,10 @@ def test_an_over_constrained_sticking_grasp_is_said_to_be_one():
     notes = " ".join(grasp.notes)
     assert "the 18 sticking directions have rank 13: 5 combination(s) of the friction forces are statically indeterminate" in notes
     assert "sticking friction alone locks 4 of the object's 6 directions" in notes
+    from graspkit.sim.contacts import ContactReplay
+
+    replay_notes = " ".join(ContactReplay(grasp).notes)  # and contacts mode repeats it beside its errors
+    assert "statically indeterminate" in replay_notes and "locks 4 of the object's 6 directions" in replay_notes
     seed = load_grasp(Path(__file__).resolve().parents[1] / "models" / "seed_power_grasp_synergy_rolling.toml")
     assert not any("sticking directions have rank" in n or "locks" in n for n in seed.notes)
 

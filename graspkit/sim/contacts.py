@@ -87,6 +87,9 @@ class ContactReplay(SpringReplay):
         self._baseline: Replay | None = None
         self.retried = 0  # replays run again at the fine step
         self.notes.append(LIMITATIONS_ROLLING if self.rolling else LIMITATIONS)
+        # where sticking over-constrains the grasp, the analysis said so: this is why a replay disagrees there
+        self.notes.extend(n.removeprefix("contacts: ") for n in grasp.notes
+                          if ("sticking" in n and "rank" in n) or "locks" in n)
 
     def settings(self) -> str:
         return (f"mode contacts ({'rolling' if self.rolling else 'material-point'} model), settled when the residual "
