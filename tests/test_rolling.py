@@ -129,6 +129,16 @@ def capsule_on_edge(r, axis, edge_point, edge_direction):
     return geometry
 
 
+def sphere_on_cylinder_side(r, R, axis_point):
+    def geometry(hand, obj):
+        c, a, z = hand["at"]((0, 0, 0)), obj["at"](axis_point), obj["R"] @ np.array([0.0, 0.0, 1.0])
+        radial = (c - a) - ((c - a) @ z) * z
+        rho = np.sqrt(radial @ radial)
+        out = radial / rho
+        return c - out * (r + (rho - R - r) / 2), -out
+    return geometry
+
+
 def check(ex, reference):
     for name, want in zip(("Qj", "Uj", "Ug", "Qg"), reference):
         got = getattr(ex, name)
@@ -177,6 +187,19 @@ def test_capsule_side_on_a_box_edge():
     ex, c, frame = graspkit_terms(m, fc)
     assert np.allclose(c.normal, -diagonal, atol=1e-9)
     check(ex, closed_form(hand, obj_pos, capsule_on_edge(r, axis, corner, (0.0, 0.0, 1.0)), frame @ fc, -diagonal))
+
+
+def test_sphere_on_a_cylinders_side():
+    """MuJoCo's convex collider handles this pair; graspkit's closed form (refine.py) replaces it
+    in every difference step."""
+    r, R, obj_pos = 0.03, 0.08, np.array([0.0, 0.0, 0.0])
+    direction = np.array([0.6, 0.8, 0.0])
+    hand = obj_pos + np.array([0.0, 0.0, 0.02]) + (R + r) * direction
+    m = scene(hand, f'<geom type="sphere" size="{r}"/>', obj_pos, f'<geom type="cylinder" size="{R} 0.1"/>')
+    fc = np.array([1.2, 0.1, -0.05])
+    ex, c, frame = graspkit_terms(m, fc)
+    assert np.allclose(c.normal, -direction, atol=1e-6)
+    check(ex, closed_form(hand, obj_pos, sphere_on_cylinder_side(r, R, (0.0, 0.0, 0.0)), frame @ fc, c.normal))
 
 
 def test_material_and_rolling_terms_differ_by_the_curvature():

@@ -37,6 +37,7 @@ _G = mujoco.mjtGeom
 #: geom types whose pairs MuJoCo's collider computes in closed form
 CLOSED_FORM = frozenset({int(_G.mjGEOM_PLANE), int(_G.mjGEOM_SPHERE), int(_G.mjGEOM_CAPSULE), int(_G.mjGEOM_BOX)})
 _CYLINDER = int(_G.mjGEOM_CYLINDER)
+_ROUND = {int(_G.mjGEOM_SPHERE), int(_G.mjGEOM_CAPSULE)}  # what refine.py pairs with a cylinder's side
 #: the re-detection margin, times the model's extent (the pairs are known: no false contacts)
 DETECTION_MARGIN = 1e-2
 
@@ -68,7 +69,7 @@ class RollingContacts:
             kinds = {int(m.geom_type[c.hand_geom]), int(m.geom_type[c.object_geom])}
             if kinds <= CLOSED_FORM:
                 continue
-            if _CYLINDER in kinds and len(kinds - {_CYLINDER}) == 1 and kinds - {_CYLINDER} <= {2, 3}:
+            if _CYLINDER in kinds and len(kinds - {_CYLINDER}) == 1 and kinds - {_CYLINDER} <= _ROUND:
                 continue  # cylinder side contacts are refined in closed form (checked at every detection)
             raise SceneError(
                 f"conventions.contact = 'rolling': {self.names[i]} is between geoms of types "
@@ -79,9 +80,7 @@ class RollingContacts:
         # a difference step moves a point by up to ~1e-3 of the extent: keep the pair in range
         self.margin = max(float(margin), DETECTION_MARGIN * float(m.stat.extent))
         self._geoms = sorted({g for c in self.detected for g in (c.hand_geom, c.object_geom)})
-        self._pairs = [{c.hand_geom, c.object_geom} for c in self.detected]
         self.normal_ref = np.array([c.normal for c in self.detected])
-        self.point_ref_obj = np.array([mc.r_object for mc in self.contacts])
 
     # --- detection -------------------------------------------------------------------------
     def _collide(self) -> None:
