@@ -174,34 +174,32 @@ class _Batch:
 
     def generalized(self, kin: Kinematics, point: str) -> tuple[np.ndarray, np.ndarray]:
         """(J^T fc, G fc) at the current configuration of ``kin``."""
-        m, d = kin.model, kin.data
+        d = kin.data
         n = self.hand.size
         # every material point at once: x_b + R_b r, hand points first
         points = d.xpos[self._bodies] + (d.xmat[self._bodies].reshape(2 * n, 3, 3) @ self._r_all)[..., 0]
         p_obj = points[n:]
         p_hand = points[:n] if point == "material" else p_obj
         Ro = d.xmat[self.single_body].reshape(3, 3) if self.single else d.xmat[self.obj].reshape(n, 3, 3)
+        # world force and moment of every contact: R_c(u) applied to its frame components
+        return self._forces(kin, p_hand, p_obj, Ro @ self.f_ref)
+
+    def generalized_rolling(self, kin: Kinematics, rolling: RollingContacts) -> tuple[np.ndarray, np.ndarray]:
+        """(J^T fc, G fc) of the rolling-contact model: fc in the re-detected frames, at the
+        re-detected points (:mod:`graspkit.scene.rolling`)."""
+        points, normals = rolling.detect()
+        return self._forces(kin, points, points, rolling.frames(normals) @ self.f6)
+
+    def _forces(self, kin: Kinematics, p_hand, p_obj, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J^T fc, G fc) of the contact wrenches ``world`` ((n, 3, 2): force, moment; world axes)
+        acting at ``p_hand`` on the hand links and at ``p_obj`` on the object."""
+        m, d = kin.model, kin.data
         jac = mujoco.mj_jac
         for (jp, jr, b), p in zip(self._calls_h, p_hand):
             jac(m, d, jp, jr, p, b)
         for (jp, jr, b), p in zip(self._calls_o, p_obj):
             jac(m, d, jp, jr, p, b)
-        # world force and moment of every contact: R_c(u) applied to its frame components
-        FM = (Ro @ self.f_ref).transpose(0, 2, 1).reshape(n * 6)
-        return (FM @ self._jh)[kin.hand_dofs], (FM @ self._jo)[kin.object_dofs]
-
-    def generalized_rolling(self, kin: Kinematics, rolling: RollingContacts) -> tuple[np.ndarray, np.ndarray]:
-        """(J^T fc, G fc) of the rolling-contact model: fc in the re-detected frames, at the
-        re-detected points (:mod:`graspkit.scene.rolling`)."""
-        m, d = kin.model, kin.data
-        n = self.hand.size
-        points, normals = rolling.detect()
-        jac = mujoco.mj_jac
-        for (jp, jr, b), p in zip(self._calls_h, points):
-            jac(m, d, jp, jr, p, b)
-        for (jp, jr, b), p in zip(self._calls_o, points):
-            jac(m, d, jp, jr, p, b)
-        FM = (rolling.frames(normals) @ self.f6).transpose(0, 2, 1).reshape(n * 6)
+        FM = world.transpose(0, 2, 1).reshape(self.hand.size * 6)
         return (FM @ self._jh)[kin.hand_dofs], (FM @ self._jo)[kin.object_dofs]
 
 
@@ -278,9 +276,9 @@ def extract(
             else:
                 Uj[:, k - nq] = dtau
                 Ug[:, k - nq] = dw
-        return (Qj, Uj, Ug, Qg) if rolling is not None else (Qj, Uj, Ug)
+        return Qj, Uj, Ug, Qg
 
-    names = ("Qj", "Uj", "Ug", "Qg") if rolling is not None else ("Qj", "Uj", "Ug")
+    names = ("Qj", "Uj", "Ug", "Qg") if rolling is not None else ("Qj", "Uj", "Ug")  # material points: Q_g = 0
     coarse = terms(1.0)
     error = dict.fromkeys(names)
     result = coarse
@@ -294,8 +292,8 @@ def extract(
             for n, f, c in zip(names, fine, coarse)
         }
     kin.move()
-    Qj, Uj, Ug = result[:3]
-    Qg = result[3] if rolling is not None else None
+    Qj, Uj, Ug, Qg = result
+    Qg = Qg if rolling is not None else None
     if wrench == "object":
         Ug = np.zeros_like(Ug)
         error["Ug"] = 0.0 if error_estimate else None

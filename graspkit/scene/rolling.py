@@ -31,7 +31,8 @@ from ..model.stiffness import STICKING_RATIO, as_stiffness, sticking, sticking_r
 from .detection import DetectedContact
 from .refine import refine
 
-__all__ = ["CLOSED_FORM", "RollingContacts", "rotation_between", "rolling_contacts", "sticking_stiffness"]
+__all__ = ["CLOSED_FORM", "RollingContacts", "rotation_between", "rolling_contacts", "sticking_stiffness",
+           "nearest_contact", "normal_components"]
 
 _G = mujoco.mjtGeom
 #: geom types whose pairs MuJoCo's collider computes in closed form
@@ -50,6 +51,27 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         raise SceneError("a rolling contact's normal turned over (more than 180 degrees from the reference)")
     vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+def nearest_contact(d: mujoco.MjData, hand_geom: int, object_geom: int, point: np.ndarray):
+    """(MuJoCo's contact of the geom pair nearest ``point``, its normal into the object) among
+    ``d.contact``, or None when the pair has none."""
+    best, where = None, np.inf
+    for k in range(d.ncon):
+        con = d.contact[k]
+        if {int(con.geom1), int(con.geom2)} == {hand_geom, object_geom}:
+            gap = float(np.sum((np.array(con.pos) - point) ** 2))
+            if gap < where:
+                best, where = con, gap
+    if best is None:
+        return None
+    return best, np.array(best.frame[:3]) * (1.0 if int(best.geom2) == object_geom else -1.0)
+
+
+def normal_components(mc, normal) -> np.ndarray:
+    """The world ``normal`` in the components of the material contact ``mc`` (its frame and
+    selection; zero in moment components)."""
+    return mc.B @ np.concatenate([mc.frame.T @ np.asarray(normal, float), np.zeros(3)])
 
 
 class RollingContacts:
@@ -105,24 +127,17 @@ class RollingContacts:
         """(points (n, 3), normals (n, 3) into the object) at the current kinematics."""
         m, d = self.kin.model, self.kin.data
         self._collide()
-        found: dict[frozenset, list] = {}
-        for k in range(d.ncon):
-            con = d.contact[k]
-            found.setdefault(frozenset((int(con.geom1), int(con.geom2))), []).append(k)
         points, normals = np.zeros((len(self.detected), 3)), np.zeros((len(self.detected), 3))
         for i, (c, mc) in enumerate(zip(self.detected, self.contacts)):
-            hits = found.get(frozenset((c.hand_geom, c.object_geom)), [])
-            if not hits:
+            body = c.object_body
+            found = nearest_contact(d, c.hand_geom, c.object_geom, d.xpos[body] + d.xmat[body].reshape(3, 3) @ mc.r_object)
+            if found is None:
                 raise SceneError(f"conventions.contact = 'rolling': {self.names[i]} separated within a difference step "
                                  "(raise contacts.margin or lower extraction.step)")
-            body = c.object_body
-            expected = d.xpos[body] + d.xmat[body].reshape(3, 3) @ mc.r_object
-            k = min(hits, key=lambda k: float(np.sum((d.contact[k].pos - expected) ** 2)))
-            con = d.contact[k]
-            frame = np.array(con.frame).reshape(3, 3)
-            sign = 1.0 if int(con.geom2) == c.object_geom else -1.0
-            here = DetectedContact(c.hand_body, c.object_body, c.hand_geom, c.object_geom, np.array(con.pos),
-                                   sign * frame[0], sign * frame[1], float(con.dist), c.solref)
+            con, n = found
+            tangent = np.array(con.frame[3:6]) * float(n @ con.frame[:3])
+            here = DetectedContact(c.hand_body, c.object_body, c.hand_geom, c.object_geom, np.array(con.pos), n,
+                                   tangent, float(con.dist), c.solref)
             if _CYLINDER in (int(m.geom_type[c.hand_geom]), int(m.geom_type[c.object_geom])):
                 exact = refine(m, d, here)
                 if exact is None:
@@ -159,7 +174,7 @@ def sticking_stiffness(spec, scene, material, Kc, sources, notes, J=None, G=None
     """The rolling model's K_c: the normal springs of ``Kc``, friction (and torsion) sticking;
     with J and G, ``notes`` say where the sticking directions over-constrain the grasp."""
     sizes = [mc.size for mc in material]
-    normals = [mc.B @ np.concatenate([mc.frame.T @ c.normal, np.zeros(3)]) for c, mc in zip(scene.contacts, material)]
+    normals = [normal_components(mc, c.normal) for c, mc in zip(scene.contacts, material)]
     try:
         full = as_stiffness(Kc, name="stiffness.kc", block_sizes=sizes)
         moments = [np.argmax(mc.B, axis=1) >= 3 for mc in material]
@@ -184,7 +199,7 @@ def _constraint_notes(A: np.ndarray, nu: int) -> list[str]:
     indeterminate forces, object directions that friction alone locks."""
     if not A.size:
         return []
-    s = np.linalg.svd(A, compute_uv=False)
+    _, s, Vt = np.linalg.svd(A)
     rank = int(np.sum(s > DEPENDENT * s[0]))
     rows, n = A.shape
     out = []
@@ -192,7 +207,6 @@ def _constraint_notes(A: np.ndarray, nu: int) -> list[str]:
         out.append(f"contacts: the {rows} sticking directions have rank {rank}: {rows - rank} combination(s) of the friction "
                    "forces are statically indeterminate; the model resolves them by its equal sticking springs, MuJoCo "
                    "by its solver, so those parts of dfc are not MuJoCo's (contacts mode will not agree on them)")
-    Vt = np.linalg.svd(A)[2]
     free = Vt[rank:].T  # the motions the sticking directions leave
     movable = int(np.linalg.matrix_rank(free[n - nu:], tol=DEPENDENT)) if free.size else 0
     if movable < nu:

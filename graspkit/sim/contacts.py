@@ -36,7 +36,7 @@ from ..errors import SimulationError
 from ..model.stiffness import sticking_rows
 from ..scene.detection import pair_wrench
 from ..scene.grasp import Grasp
-from ..scene.rolling import rotation_between
+from ..scene.rolling import nearest_contact, normal_components, rotation_between
 from .modes import ConstrainedModes, tangent_stiffness
 from .settle import Replay
 from .springs import SpringReplay
@@ -270,8 +270,7 @@ def _sticking_rows(grasp: Grasp) -> tuple[np.ndarray, np.ndarray]:
     n^T K_c n per contact) and the rows A over (q, u) of the directions its friction holds
     (:func:`graspkit.model.stiffness.sticking_rows`)."""
     gm = grasp.model
-    normals = [mc.B @ np.concatenate([mc.frame.T @ np.asarray(c.normal), np.zeros(3)])
-               for c, mc in zip(grasp.contacts, grasp.material)]
+    normals = [normal_components(mc, c.normal) for c, mc in zip(grasp.contacts, grasp.material)]
     blocks, start = [], 0
     for n, mc in zip(normals, grasp.material):
         sl = slice(start, start + mc.size)
@@ -283,15 +282,9 @@ def _sticking_rows(grasp: Grasp) -> tuple[np.ndarray, np.ndarray]:
 def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(R_c, point) of the rolling model for MuJoCo's contact of the pair of ``c`` nearest the
     material point ``p_o`` (:mod:`graspkit.scene.rolling`); ``Rc`` is the object-attached frame."""
-    best, where = None, np.inf
-    for k in range(d.ncon):
-        con = d.contact[k]
-        if {int(con.geom1), int(con.geom2)} == {c.hand_geom, c.object_geom}:
-            gap = float(np.sum((np.array(con.pos) - p_o) ** 2))
-            if gap < where:
-                best, where = con, gap
-    if best is None:
+    found = nearest_contact(d, c.hand_geom, c.object_geom, p_o)
+    if found is None:
         return Rc, p_o  # the pair separated: no force, the frame does not matter
-    n = np.array(best.frame[:3]) * (1.0 if int(best.geom2) == c.object_geom else -1.0)
+    con, n = found
     turn = Rc @ mc.frame.T  # R_o R_o(0)^T
-    return rotation_between(turn @ np.asarray(c.normal), n) @ Rc, np.array(best.pos)
+    return rotation_between(turn @ np.asarray(c.normal), n) @ Rc, np.array(con.pos)
