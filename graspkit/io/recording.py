@@ -273,8 +273,8 @@ class ValidationRecording:
         self.rec.log_bodies(replay.data)
         points, forces = replay.forces.world_forces(state["fc"])
         self.rec.log_contacts("simulated", points, forces, SIMULATED)
-        # rigid joints and statics keep their own (reduced, relative) residual
-        residual = state["residual"] if "residual" in state else replay.data.qfrc_applied[replay.dofs]
+        # every replay's state keeps its static residual (rigid joints and statics: reduced, relative)
+        residual = state["residual"]
         self.rec.scalar(f"residual/{self._case}/{self._amplitude}", float(np.max(np.abs(residual))))
 
     def finish(self, validation) -> None:

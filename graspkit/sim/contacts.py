@@ -87,9 +87,8 @@ class ContactReplay(SpringReplay):
         self._baseline: Replay | None = None
         self.retried = 0  # replays run again at the fine step
         self.notes.append(LIMITATIONS_ROLLING if self.rolling else LIMITATIONS)
-        # where sticking over-constrains the grasp, the analysis said so: this is why a replay disagrees there
-        self.notes.extend(n.removeprefix("contacts: ") for n in grasp.notes
-                          if ("sticking" in n and "rank" in n) or "locks" in n)
+        # where sticking over-constrains the grasp the analysis said so: why a replay disagrees there
+        self.notes.extend(n.removeprefix("contacts: ") for n in grasp.notes if ("sticking" in n and "rank" in n) or "locks" in n)
 
     def settings(self) -> str:
         return (f"mode contacts ({'rolling' if self.rolling else 'material-point'} model), settled when the residual "
@@ -129,6 +128,9 @@ class ContactReplay(SpringReplay):
         outputs = {k: out.outputs[k] - self._baseline.outputs[k] for k in out.outputs}
         return Replay(outputs, out.settle)
 
+    def begin(self) -> None:
+        self.reference_residual()  # at rest at the reference, with MuJoCo's contact forces there (the first residual)
+
     def _window_run(self, dw, dref, progress, on_frame, frame_every) -> Replay:
         saved = self.max_time
         self.max_time = self.window
@@ -151,7 +153,7 @@ class ContactReplay(SpringReplay):
         for i, (c, info) in enumerate(zip(scene.contacts, grasp.contacts)):
             key = (c.hand_geom, c.object_geom)
             if key not in pairs:
-                names = [self._geom_name(spec, scene, g, i) for g in key]
+                names = [_geom_name(spec, scene, g, i) for g in key]
                 pair = spec.add_pair(geomname1=names[0], geomname2=names[1])
                 pair.condim = CONDIM[info.model]
                 # torsional and rolling friction as generous as the sliding one over the scene's extent: all stick
@@ -174,19 +176,6 @@ class ContactReplay(SpringReplay):
                        for key in pairs}
         self._calibrate(m, grasp)
         return m
-
-    @staticmethod
-    def _geom_name(spec, scene, g: int, i: int) -> str:
-        m = scene.model
-        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
-        if name:
-            return name
-        body = spec.body(scene.body_name(int(m.geom_bodyid[g])))
-        if body is None:
-            raise SimulationError(f"contacts mode: contact {i}'s geom {g} is unnamed, on an unnamed body; name them")
-        geom = body.geoms[g - int(m.body_geomadr[m.geom_bodyid[g]])]
-        geom.name = f"graspkit_geom{g}"
-        return geom.name
 
     def _normal(self, grasp: Grasp, i: int) -> tuple[float, float]:
         """(k_n, fc0_n): the normal stiffness and normal preload of contact i."""
@@ -250,7 +239,8 @@ class ContactReplay(SpringReplay):
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)  # contact forces consistent with the final positions
         qfrc = np.zeros(m.nv)
-        return self._state_forces(dw, dref, qfrc)
+        state = self._state_forces(dw, dref, qfrc)
+        return {**state, "residual": self._residual(qfrc)}
 
     def reference_residual(self) -> float:
         m, d = self.model, self.data
@@ -288,3 +278,16 @@ def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarra
     con, n = found
     turn = Rc @ mc.frame.T  # R_o R_o(0)^T
     return rotation_between(turn @ np.asarray(c.normal), n) @ Rc, np.array(con.pos)
+
+
+def _geom_name(spec, scene, g: int, i: int) -> str:
+    m = scene.model
+    name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+    if name:
+        return name
+    body = spec.body(scene.body_name(int(m.geom_bodyid[g])))
+    if body is None:
+        raise SimulationError(f"contacts mode: contact {i}'s geom {g} is unnamed, on an unnamed body; name them")
+    geom = body.geoms[g - int(m.body_geomadr[m.geom_bodyid[g]])]
+    geom.name = f"graspkit_geom{g}"
+    return geom.name

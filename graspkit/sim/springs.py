@@ -190,15 +190,15 @@ class SpringReplay:
             self.reduced.begin(self._M, self.timestep)
 
     def evaluate(self, dw, dref) -> tuple[float, dict, np.ndarray, np.ndarray]:
-        """(time, state, static residual, velocity) at the current state, with every model force
-        in qfrc_applied."""
+        """(time, state (with its static residual), static residual, velocity), forces in qfrc_applied."""
         m, d = self.model, self.data
         qfrc = d.qfrc_applied
         if not self.rigid:
             mujoco.mj_step1(m, d)
             qfrc[:] = 0.0
             state = self._state_forces(dw, dref, qfrc)
-            return d.time, state, self._residual(qfrc), d.qvel[self.dofs]
+            state["residual"] = r = self._residual(qfrc)  # recordings plot it (contacts mode: with MuJoCo's forces)
+            return d.time, state, r, d.qvel[self.dofs]
         dsigma = self.reduced.place(d.qpos, self.qpos_ref, self.hand_qpos, self.chain_qpos, dref)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
