@@ -4,7 +4,8 @@
   closed forms of tests/planar.py.
 - Random spatial chains (tests/spatial.py, written to MJCF): every term equals the complex-step
   derivative of the same kinematics, for hard, soft-finger and complete contacts, for both hand
-  Jacobian points, and U_g = 0 in the object-frame wrench convention.
+  Jacobian points, by both methods (analytic, central differences), and U_g = 0 in the
+  object-frame wrench convention.
 """
 
 from pathlib import Path
@@ -51,7 +52,7 @@ def test_seed_contacts_joints_and_sources(seed_grasp):
     np.testing.assert_allclose(seed_grasp.w0, 0, atol=1e-12)  # self-balanced preload
 
 
-def spatial_case(seed, point="material", wrench="world", zero_preload=False):
+def spatial_case(seed, point="material", wrench="world", zero_preload=False, method="analytic"):
     rng = np.random.default_rng(seed)
     hand = random_spatial_hand(rng, fingers=3, joints=3)
     if zero_preload:
@@ -73,20 +74,25 @@ def spatial_case(seed, point="material", wrench="world", zero_preload=False):
                    for n in ("ux", "uy", "uz", "urx", "ury", "urz")]
     kin = Kinematics(m, m.qpos0, hand_dofs, object_dofs)
     fc = np.concatenate([c.preload for c in hand.contacts])
-    return hand, extract(kin, contacts, fc, point=point, wrench=wrench)
+    return hand, extract(kin, contacts, fc, point=point, wrench=wrench, method=method)
 
 
+@pytest.mark.parametrize("method", ["analytic", "differences"])
 @pytest.mark.parametrize("point", ["material", "coincident"])
 @pytest.mark.parametrize("seed", range(6))
-def test_spatial_terms_equal_complex_step(seed, point):
-    hand, ex = spatial_case(seed, point=point)
+def test_spatial_terms_equal_complex_step(seed, point, method):
+    hand, ex = spatial_case(seed, point=point, method=method)
     expected = hand.terms(point=point)
+    assert ex.method == method
     np.testing.assert_allclose(ex.G, expected["G"], atol=1e-12)
     np.testing.assert_allclose(ex.J, expected["J"], atol=1e-12)
+    exact = 1e-13 if method == "analytic" else 1e-9  # closed form: rounding only
     for name in ("Qj", "Uj", "Ug"):
         scale = max(1.0, np.max(np.abs(expected[name])))
-        np.testing.assert_allclose(getattr(ex, name), expected[name], atol=1e-9 * scale, err_msg=name)
+        np.testing.assert_allclose(getattr(ex, name), expected[name], atol=exact * scale, err_msg=name)
         assert ex.error[name] < 1e-6 * scale
+        # the reported bound holds: the analytic rounding bound and the differences' estimate
+        assert np.max(np.abs(getattr(ex, name) - expected[name])) <= max(ex.error[name], 1e-15 * scale)
 
 
 def test_material_and_coincident_points_differ_with_preload():

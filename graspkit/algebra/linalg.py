@@ -37,15 +37,18 @@ def rref(A: np.ndarray, *, tol: float, ncols: int | None = None) -> tuple[np.nda
     m, n = R.shape
     ncols = n if ncols is None else ncols
     pivots: list[int] = []
-    row = 0
-    for col in range(ncols):
-        if row >= m:
+    row, col = 0, 0
+    while row < m and col < ncols:
+        # jump to the next column with a pivot: the columns passed over are zero below ``row``
+        # (to tol) and are zeroed there, as a column-by-column sweep would; one scan per pivot
+        rest = np.abs(R[row:, col:ncols])
+        above = rest.max(axis=0) > tol
+        skip = int(above.argmax()) if above.any() else ncols - col
+        R[row:, col : col + skip] = 0.0
+        col += skip
+        if col >= ncols:
             break
-        column = R[row:, col]
-        k = int(np.abs(column).argmax())
-        if abs(column[k]) <= tol:
-            column[:] = 0.0
-            continue
+        k = int(rest[:, skip].argmax())
         if k:
             R[[row, row + k]] = R[[row + k, row]]
         R[row] /= R[row, col]  # the pivot is now exactly 1
@@ -53,7 +56,7 @@ def rref(A: np.ndarray, *, tol: float, ncols: int | None = None) -> tuple[np.nda
         factor[row] = 0.0
         R -= factor[:, None] * R[row]  # clears the column exactly: x - x * 1
         pivots.append(col)
-        row += 1
+        row, col = row + 1, col + 1
     return R, tuple(pivots)
 
 

@@ -65,8 +65,8 @@ class BlockLayout:
 
     def indices(self, names: Iterable[str]) -> np.ndarray:
         """Positions of the named blocks' entries, in the order given."""
-        parts = [np.arange(self.total)[self.slice(n)] for n in names]
-        return np.concatenate(parts) if parts else np.zeros(0, dtype=int)
+        parts = [np.arange(s.start, s.stop) for s in map(self.slice, names)]
+        return (parts[0] if len(parts) == 1 else np.concatenate(parts)) if parts else np.zeros(0, dtype=int)
 
     def sub(self, names: Iterable[str]) -> "BlockLayout":
         """The layout of the named blocks only, in the order given."""

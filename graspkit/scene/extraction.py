@@ -40,9 +40,12 @@ import mujoco
 import numpy as np
 
 from .contact_models import selection
+from .derivatives import Tree, force_derivative
 from .rolling import RollingContacts
+from .spec import EXTRACTION_METHODS
 
-__all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "jacobians", "extract"]
+__all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "jacobians", "extract",
+           "EXTRACTION_METHODS"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +82,14 @@ class Kinematics:
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self.R_object_ref: dict[int, np.ndarray] = {}  # object body -> rotation at the reference
+        self._tree: Tree | None = None
+
+    @property
+    def tree(self) -> Tree:
+        """The model's dof structure for the analytic terms (built on first use)."""
+        if self._tree is None:
+            self._tree = Tree(self.model)
+        return self._tree
 
     def move(self, dq=None, du=None, *, dphi=None) -> None:
         """Hand dofs by ``dq``, chain dofs by ``du`` (or both at once: ``dphi``, hand first)."""
@@ -160,6 +171,11 @@ class _Batch:
         f6 = np.array(f6).reshape(n, 2, 3).transpose(0, 2, 1)  # (n, 3, 2): force, moment in frame axes
         self.f6 = f6
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
+        self.B = np.zeros((int(fc.size), 6 * n))  # the contact models' selections, block diagonal
+        start = 0
+        for i, c in enumerate(contacts):
+            self.B[start : start + c.size, 6 * i : 6 * i + 6] = c.B
+            start += c.size
         self.single = bool(np.all(self.obj == self.obj[0]))
         self.single_body = int(self.obj[0])
         self._bodies = np.concatenate([self.hand, self.obj])  # hand points, then object points
@@ -212,11 +228,14 @@ class Extraction:
     Qj: np.ndarray
     Uj: np.ndarray
     Ug: np.ndarray
-    steps: np.ndarray  # (#q + #u,) the step used per dof [rad or m]
+    steps: np.ndarray  # (#q + #u,) the step used per dof [rad or m] (empty: analytic)
     error: dict  # name -> estimated max abs error (None without error_estimate)
     Qg: np.ndarray | None = None  # d(G fc)/dq: rolling contacts only (material points: G has no q)
+    method: str = "differences"
 
     def certificate(self) -> dict:
+        if self.method == "analytic":
+            return {"method": "analytic (second derivatives of the kinematic tree)", "rounding_bound": dict(self.error)}
         return {
             "method": "central differences" + (" with step halving (Richardson)" if self.error["Qj"] is not None else ""),
             "step_hand": self.steps[: self.J.shape[1]].tolist(),
@@ -235,10 +254,16 @@ def extract(
     point: str = "material",
     wrench: str = "world",
     rolling: RollingContacts | None = None,
+    method: str = "analytic",
 ) -> Extraction:
-    """G, J at the reference and Q_j, U_j, U_g by central differences (see the module doc);
-    with ``rolling`` the preload terms are those of the rolling-contact model (contacts
-    re-detected at every step, :mod:`graspkit.scene.rolling`)."""
+    """G, J at the reference and Q_j, U_j, U_g, analytic (``method="analytic"``,
+    :mod:`graspkit.scene.derivatives`) or by central differences (``"differences"``, see the
+    module doc); with ``rolling`` the preload terms are those of the rolling-contact model
+    (contacts re-detected at every step, :mod:`graspkit.scene.rolling`), by differences only."""
+    if method not in EXTRACTION_METHODS:
+        raise ValueError(f"method is {method!r}; expected one of {', '.join(EXTRACTION_METHODS)}")
+    if method == "analytic" and rolling is None:
+        return _analytic(kin, contacts, fc, point=point, wrench=wrench)
     m = kin.model
     nq, nu = kin.hand_dofs.size, kin.object_dofs.size
     extent = float(m.stat.extent) or 1.0
@@ -298,3 +323,43 @@ def extract(
         Ug = np.zeros_like(Ug)
         error["Ug"] = 0.0 if error_estimate else None
     return Extraction(Gt.T.copy(), J, Qj, Uj, Ug, steps, error, Qg)
+
+
+def _analytic(kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray, *, point: str, wrench: str) -> Extraction:
+    """The material-point terms in closed form (:mod:`graspkit.scene.derivatives`), with a
+    rounding bound in place of the differences' error estimate."""
+    d = kin.data
+    nq, nv = kin.hand_dofs.size, kin.model.nv
+    kin.move()
+    kin.R_object_ref = {c.object_body: d.xmat[c.object_body].reshape(3, 3).copy() for c in contacts}
+    batch = _Batch(kin, contacts, fc)
+    n = len(contacts)
+    points = d.xpos[batch._bodies] + (d.xmat[batch._bodies].reshape(2 * n, 3, 3) @ batch._r_all)[..., 0]
+    p_obj = points[n:]
+    p_hand = points[:n] if point == "material" else p_obj
+    Ro = d.xmat[batch.obj].reshape(n, 3, 3)
+    world = Ro @ batch.f_ref  # (n, 3, 2)
+    batch._forces(kin, p_hand, p_obj, world)  # fills the point Jacobians
+    F, M = world[:, :, 0], world[:, :, 1]
+    phi = kin._dofs
+    jh, jo = batch.jac_h, batch.jac_o
+    axes = batch.frames.transpose(0, 2, 1)  # R_c^T at the reference
+
+    def rows(jac):  # B_i [R_c^T jacp; R_c^T jacr] of every contact, stacked
+        return batch.B @ np.concatenate([axes @ jac[:, :3], axes @ jac[:, 3:]], axis=1).reshape(6 * n, nv)
+
+    J, Gt = rows(jh)[:, kin.hand_dofs], rows(jo)[:, kin.object_dofs]
+    Omega = jo[:, 3:][:, :, phi]  # the object turns the wrenches
+    moving = jh if point == "material" else jo  # the hand point moves with the hand, or with the object
+    Dh = force_derivative(kin.tree, d, batch.hand, p_hand, F, M, jh, moving[:, :3][:, :, phi], Omega, kin.hand_dofs, phi)
+    Do = force_derivative(kin.tree, d, batch.obj, p_obj, F, M, jo, jo[:, :3][:, :, phi], Omega, kin.object_dofs, phi)
+    Qj, Uj, Ug = Dh[:, :nq], Dh[:, nq:], Do[:, nq:]
+    # rounding: each entry sums O(n + nv) products of wrench x lever x axis terms
+    lever = 1.0 + float(np.max(np.linalg.norm(points - d.subtree_com[0], axis=1), initial=0.0))
+    size = float(np.sum(np.linalg.norm(F, axis=1) * lever + np.linalg.norm(M, axis=1))) * lever
+    bound = 16 * np.finfo(float).eps * (n + kin.model.nv) * size
+    error = {"Qj": bound, "Uj": bound, "Ug": bound}
+    if wrench == "object":
+        Ug = np.zeros_like(Ug)
+        error["Ug"] = 0.0
+    return Extraction(Gt.T.copy(), J, Qj, Uj, Ug, np.zeros(0), error, None, "analytic")

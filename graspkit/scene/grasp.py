@@ -98,7 +98,10 @@ class Grasp:
         if "actuation" in self.sources:
             lines.append(f"actuation chain {self.sources['actuation']}")
         err = self.extraction.error
-        if err["Qj"] is not None:
+        if self.extraction.method == "analytic":
+            lines.append("derivative terms: analytic (second derivatives of the kinematic tree), rounding bound "
+                         + ", ".join(f"{k} {v:.1e}" for k, v in err.items()))
+        elif err["Qj"] is not None:
             lines.append(
                 "derivative terms: central differences, step halving error estimate "
                 + ", ".join(f"{k} {v:.1e}" for k, v in err.items())
@@ -152,7 +155,7 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
     rolling = rolling_contacts(spec, scene, kin, material)
     ex = extract(
         kin, material, fc,
-        step=spec.extraction.step, error_estimate=spec.extraction.error_estimate,
+        step=spec.extraction.step, error_estimate=spec.extraction.error_estimate, method=spec.extraction.method,
         point=spec.conventions.jacobian, wrench=spec.conventions.wrench, rolling=rolling,
     )
     sources: dict[str, str] = {}

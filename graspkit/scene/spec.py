@@ -70,6 +70,8 @@ field is validated with a message that names it and its valid values. The format
                                  # contacts: re-detected points and normals, sticking friction)
 
     [extraction]
+    method = "analytic"          # "analytic" (material points; the default) | "differences"
+                                 # (the only method, and the default, for rolling contacts)
     step = 1e-3                  # central-difference step [rad], x model extent [m] for slides
                                  # (default 1e-3 with error_estimate, 1e-5 without)
     error_estimate = true        # repeat at step/2: Richardson-extrapolate, report the error
@@ -109,6 +111,7 @@ PRELOAD_SOURCES = ("measured", "given", "zero")
 JACOBIAN_POINTS = ("material", "coincident")
 #: the contact model: the paper's material points, or MuJoCo's re-detected rolling contacts
 CONTACT_MECHANICS = ("material", "rolling")
+EXTRACTION_METHODS = ("analytic", "differences")
 WRENCH_FRAMES = ("world", "object")
 
 
@@ -185,6 +188,7 @@ class ConventionSpec:
 
 @dataclass(frozen=True)
 class ExtractionSpec:
+    method: str = "analytic"  # "differences" for rolling contacts
     step: float | None = None  # default: 1e-3 with error_estimate (Richardson), else 1e-5
     error_estimate: bool = True
 
@@ -359,13 +363,18 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         raise SpecError(f"{path}: conventions.jacobian = {conventions.jacobian!r} is a material-point convention; the rolling "
                         "contact model applies fc at the re-detected contact point (leave conventions.jacobian out)")
 
-    t = Table(path, "extraction", doc.get("extraction", {}), ("step", "error_estimate"))
+    t = Table(path, "extraction", doc.get("extraction", {}), ("method", "step", "error_estimate"))
+    rolling = conventions.contact == "rolling"
+    method = t.choice("method", "differences" if rolling else "analytic", EXTRACTION_METHODS)
+    if rolling and method == "analytic":
+        raise SpecError(f"{t.name('method')} is 'analytic'; the rolling contact model re-detects the contacts at every "
+                        "perturbed configuration, so its terms are differences: use method = \"differences\" (or leave it out)")
     step = t.number("step", None)
     if step is not None and not STEP_RANGE[0] <= step <= STEP_RANGE[1]:
         raise SpecError(
             f"{t.name('step')} is {step!r}; expected a step in [{STEP_RANGE[0]:g}, {STEP_RANGE[1]:g}] (rad, or times the "
             "model extent for slides): below it rounding swamps the differences, above it the kinematics' curvature does")
-    extraction = ExtractionSpec(step, t.boolean("error_estimate", True))
+    extraction = ExtractionSpec(method, step, t.boolean("error_estimate", True))
 
     return GraspSpec(
         path=path,

@@ -1,0 +1,107 @@
+"""Analytic preload derivative terms: second derivatives of a MuJoCo kinematic tree.
+
+The generalized force of world wrenches (F_i, M_i) acting at points p_i of bodies b_i is
+
+    tau_j = sum_i cdof_j . W_i,   W_i = [M_i + (p_i - c_j) x F_i; F_i]
+
+with cdof_j = [omega_j; v_j] MuJoCo's motion axis of dof j about its tree's centre c_j (spatial
+vectors, angular part first). Moving dof k of the configuration (``mj_integratePos`` at the
+reference, as the central differences do) changes three things, each in closed form:
+
+- the axis of every dof j that k carries: d cdof_j = cdof_k x cdof_j (the motion cross
+  product). k carries j when k is j's ancestor in ``dof_parentid``, and both ways between the
+  rotational dofs of one ball (or free) joint, whose axes are the moving body's own axes;
+- the point: d p_i = P_ik, the velocity of the point for a unit rate of k (its Jacobian column;
+  the material point moves with its body, the coincident hand point with the object);
+- the wrench, held in the object-attached frame: d F_i = Omega_ik x F_i, d M_i = Omega_ik x M_i,
+  with Omega_ik the object's angular Jacobian column.
+
+so that, with S_j = sum_{i below j} W_i,
+
+    d tau_j / d phi_k = [k carries j] (cdof_k x cdof_j) . S_j + sum_{i below j} omega_j . (P_ik x F_i)
+                        + sum_i jacp_ij . (Omega_ik x F_i) + jacr_ij . (Omega_ik x M_i).
+
+This is what ``mj_jacDot`` gives column by column (its ``cdof_dot`` is the same cross product),
+here for every dof at once from the reference's ``cdof`` and point Jacobians: no perturbed
+configuration, no truncation error. The tests check it against complex-step derivatives of
+independent kinematics and against the central differences of :mod:`graspkit.scene.extraction`.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+__all__ = ["Tree", "force_derivative"]
+
+
+class Tree:
+    """The dof structure of a model: which dofs move a body, which dofs carry a dof's axis."""
+
+    def __init__(self, model: mujoco.MjModel):
+        nv, nb = model.nv, model.nbody
+        moves = np.zeros((nb, nv), dtype=bool)  # moves[b, k]: dof k moves body b
+        for b in range(1, nb):  # bodies are numbered parents first
+            moves[b] = moves[model.body_parentid[b]]
+            start = model.body_dofadr[b]
+            if start >= 0:
+                moves[b, start : start + model.body_dofnum[b]] = True
+        carries = np.eye(nv, dtype=bool)  # carries[k, j]: dof k turns the axis of dof j
+        for j in range(nv):
+            k = model.dof_parentid[j]
+            while k >= 0:
+                carries[k, j] = True
+                k = model.dof_parentid[k]
+        ball = {int(mujoco.mjtJoint.mjJNT_BALL): 0, int(mujoco.mjtJoint.mjJNT_FREE): 3}  # first rotational dof
+        for jnt in range(model.njnt):
+            first = ball.get(int(model.jnt_type[jnt]))
+            if first is not None:
+                rot = model.jnt_dofadr[jnt] + first + np.arange(3)
+                carries[np.ix_(rot, rot)] = True
+        self.moves = moves
+        self.carries = carries
+        self.root = model.body_rootid[model.dof_bodyid]  # the tree of every dof
+
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (3), broadcast: for small arrays, cheaper than ``np.cross``."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) matrices [v]x with [v]x w = v x w."""
+    out = np.zeros(v.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
+
+
+def force_derivative(tree: Tree, data: mujoco.MjData, bodies, points, F, M, jac, P, Omega, rows, cols) -> np.ndarray:
+    """d tau[rows] / d phi[cols] (see the module doc).
+
+    ``bodies`` (n,), ``points`` (n, 3), ``F``, ``M`` (n, 3): the wrenches in world axes;
+    ``jac`` (n, 6, nv): [jacp; jacr] of each body at its point; ``P``, ``Omega`` (n, 3, len(cols)):
+    the points' velocities and the wrenches' rotation rates per unit rate of each column dof.
+    ``data`` holds the reference with ``mj_comPos`` done."""
+    rows, cols = np.asarray(rows), np.asarray(cols)
+    n, r, c = len(bodies), rows.size, cols.size
+    cdof = data.cdof
+    below = tree.moves[bodies][:, rows].astype(float)  # (n, r): contact i is below dof j
+    centres = data.subtree_com[tree.root[rows]]  # (r, 3)
+    S_lin = below.T @ F  # (r, 3): the wrench below dof j about its tree's centre
+    S_ang = below.T @ (M + cross(points, F)) - cross(centres, S_lin)
+    w, v = cdof[rows, :3], cdof[rows, 3:]
+    # (cdof_k x cdof_j) . S_j = cdof_k . (cdof_j x* S_j), with x* the spatial force cross product
+    V = np.concatenate([cross(w, S_ang) + cross(v, S_lin), cross(w, S_lin)], axis=1)
+    out = tree.carries[np.ix_(cols, rows)].T * (V @ cdof[cols].T)
+    mF, mM = -skew(F), -skew(M)  # omega . (P x F) = omega^T (-[F]x) P
+    # the points move: omega_j . (P_ik x F_i), summed over the contacts below j
+    Z = (below.T @ (mF @ P).reshape(n, 3 * c)).reshape(r, 3, c)
+    out += np.einsum("jd,jdk->jk", w, Z)
+    # the wrenches turn with the object: jacp_ij . (Omega_ik x F_i) + jacr_ij . (Omega_ik x M_i)
+    Y = np.concatenate([mF @ Omega, mM @ Omega], axis=1)  # (n, 6, c)
+    out += jac[:, :, rows].reshape(n * 6, r).T @ Y.reshape(n * 6, c)
+    return out
