@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import SceneError
 from ..model.synergy import SynergyMap
 
-__all__ = ["Coupling", "mjcf_coupling", "position_kp"]
+__all__ = ["Coupling", "mjcf_coupling", "position_kps"]
 
 
 @dataclass(frozen=True)
@@ -44,20 +44,16 @@ class Coupling:
     notes: tuple[str, ...] = field(default=())
 
 
-def position_kp(m: mujoco.MjModel, trntype: int, target: int) -> float:
-    """The summed stiffness kp gear^2 of the position actuators (gain kp, bias -kp) on one
-    joint or tendon; 0 when there are none."""
-    kp = 0.0
-    for a in range(m.nu):
-        if (
-            m.actuator_trntype[a] == trntype
-            and m.actuator_trnid[a, 0] == target
-            and m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
-            and m.actuator_gainprm[a, 0] > 0
-            and np.isclose(m.actuator_biasprm[a, 1], -m.actuator_gainprm[a, 0])
-        ):
-            kp += float(m.actuator_gainprm[a, 0] * m.actuator_gear[a, 0] ** 2)
-    return kp
+def position_kps(m: mujoco.MjModel, trntype: int) -> np.ndarray:
+    """The summed stiffness kp gear^2 of the position actuators (gain kp, bias -kp) on every
+    joint (``mjTRN_JOINT``: shape (njnt,)) or tendon (``mjTRN_TENDON``: (ntendon,)); 0 where
+    there are none."""
+    gain, gear = m.actuator_gainprm[:, 0], m.actuator_gear[:, 0]
+    position = ((m.actuator_trntype == trntype) & (m.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE)
+                & (gain > 0) & np.isclose(m.actuator_biasprm[:, 1], -gain))
+    out = np.zeros(m.ntendon if trntype == mujoco.mjtTrn.mjTRN_TENDON else m.njnt)
+    np.add.at(out, m.actuator_trnid[position, 0], gain[position] * gear[position] ** 2)
+    return out
 
 
 def _name(m, obj, i) -> str:
@@ -85,8 +81,9 @@ def mjcf_coupling(m: mujoco.MjModel, hand_joints, qpos_ref, *, where: str = "") 
 
 def _actuated_tendons(m, col, where) -> list[tuple[int, np.ndarray, float]]:
     out = []
+    kps = position_kps(m, mujoco.mjtTrn.mjTRN_TENDON)
     for t in range(m.ntendon):
-        kp = position_kp(m, mujoco.mjtTrn.mjTRN_TENDON, t)
+        kp = float(kps[t])
         if kp <= 0:
             continue
         adr, num = m.tendon_adr[t], m.tendon_num[t]
@@ -109,7 +106,8 @@ def _actuated_tendons(m, col, where) -> list[tuple[int, np.ndarray, float]]:
 
 
 def _adaptive(m, hand, col, tendons, where) -> Coupling:
-    own = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in hand if position_kp(m, mujoco.mjtTrn.mjTRN_JOINT, j) > 0]
+    joint_kp = position_kps(m, mujoco.mjtTrn.mjTRN_JOINT)
+    own = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in hand if joint_kp[j] > 0]
     if own:
         raise SceneError(
             f"{where}hand joint(s) {', '.join(own)} have position actuators of their own besides the actuated tendons; "
@@ -195,9 +193,9 @@ def _rigid(m, hand, col, couplings, qpos_ref, where) -> Coupling:
         return out
 
     notes = []
-    kps = np.array([position_kp(m, mujoco.mjtTrn.mjTRN_JOINT, j) for j in masters])
-    driven = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, hand[row]) for row, *_ in followers
-              if position_kp(m, mujoco.mjtTrn.mjTRN_JOINT, hand[row]) > 0]
+    joint_kp = position_kps(m, mujoco.mjtTrn.mjTRN_JOINT)
+    kps = joint_kp[np.asarray(masters, dtype=int)]
+    driven = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, hand[row]) for row, *_ in followers if joint_kp[hand[row]] > 0]
     if driven:
         raise SceneError(
             f"{where}joint(s) {', '.join(driven)} follow other joints through equalities and have position actuators "

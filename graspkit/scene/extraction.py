@@ -71,9 +71,9 @@ class Kinematics:
     all that ``mj_jac`` needs.
     """
 
-    def __init__(self, model: mujoco.MjModel, qpos_ref: np.ndarray, hand_dofs, object_dofs):
+    def __init__(self, model: mujoco.MjModel, qpos_ref: np.ndarray, hand_dofs, object_dofs, *, data=None, tree=None):
         self.model = model
-        self.data = mujoco.MjData(model)
+        self.data = mujoco.MjData(model) if data is None else data  # ``data``: a work MjData of ``model`` to reuse
         self.qpos_ref = np.array(qpos_ref, dtype=float)
         self.hand_dofs = np.asarray(hand_dofs, dtype=int)
         self.object_dofs = np.asarray(object_dofs, dtype=int)
@@ -82,7 +82,7 @@ class Kinematics:
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self.R_object_ref: dict[int, np.ndarray] = {}  # object body -> rotation at the reference
-        self._tree: Tree | None = None
+        self._tree: Tree | None = tree  # ``tree``: the model's, when already built
 
     @property
     def tree(self) -> Tree:

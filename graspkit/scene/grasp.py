@@ -29,7 +29,7 @@ from ..model.friction import FrictionCones
 from ..model.grasp_model import GraspModel
 from ..model.synergy import SynergyMap
 from .contact_models import ContactInfo, contact_frame
-from .couplings import Coupling, mjcf_coupling, position_kp
+from .couplings import Coupling, mjcf_coupling, position_kps
 from .detection import normal_stiffness, pair_wrench
 from .extraction import (
     Extraction,
@@ -151,7 +151,9 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
     sizes = [mc.size for mc in material]
     fc_blocks = _preload(spec, scene, frames, material, notes)
     fc = np.concatenate(fc_blocks)
-    kin = Kinematics(m, scene.qpos_ref, scene.hand_dofs, scene.object_dofs)
+    shared = template is not None and m is template.model  # moved in place: reuse its work data
+    kin = Kinematics(m, scene.qpos_ref, scene.hand_dofs, scene.object_dofs,
+                     **({"data": template.work, "tree": template.tree} if shared else {}))
     rolling = rolling_contacts(spec, scene, kin, material)
     ex = extract(
         kin, material, fc,
@@ -267,9 +269,9 @@ def _actuation(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, n
                 params[key] = getattr(coupling, key)
                 sources[key] = ("from the MJCF tendon actuators' kp" if key == "Kt" else "from the MJCF joint stiffness")
             elif key == "Kt":
-                kp = [position_kp(scene.model, mujoco.mjtTrn.mjTRN_TENDON, t) for t in range(scene.model.ntendon)]
+                kp = position_kps(scene.model, mujoco.mjtTrn.mjTRN_TENDON)
                 raise SpecError(f"{spec.path}: stiffness.kt (the tendon series stiffness) is missing"
-                                + ("" if any(kp) else " and the MJCF has no position actuator on a tendon"))
+                                + ("" if np.any(kp) else " and the MJCF has no position actuator on a tendon"))
             else:
                 params[key] = None
                 sources[key] = "zero (no return springs)"
@@ -417,8 +419,9 @@ def _kq(spec, scene, sources):
         return spec.stiffness.kq
     m = scene.model
     values, how, missing = [], set(), []
+    joint_kp = position_kps(m, mujoco.mjtTrn.mjTRN_JOINT)
     for j in scene.hand_joints:
-        kp = position_kp(m, mujoco.mjtTrn.mjTRN_JOINT, j)
+        kp = float(joint_kp[j])
         if kp > 0:
             values.append(kp)
             how.add("position-actuator kp")

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from .derivatives import Tree
 from .mjcf import compile_mjcf, subtree
 from .scene import CHAIN_AXES, analysis_model, object_body
 from .spec import GraspSpec
@@ -39,6 +40,19 @@ class SceneTemplate:
     chain: list[int]
     in_place: bool  # False: the compiled model has shortcuts a move would break; compile per scene
     compiles: int = 1
+    work: mujoco.MjData = field(default=None, repr=False)  # the extraction's MjData of ``model``
+    _tree: Tree | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.work is None:
+            self.work = mujoco.MjData(self.model)
+
+    @property
+    def tree(self) -> Tree:
+        """The analysis model's dof structure (moving the object in place keeps it)."""
+        if self._tree is None:
+            self._tree = Tree(self.model)
+        return self._tree
 
     @classmethod
     def build(cls, spec: GraspSpec, model: mujoco.MjModel | None = None) -> SceneTemplate:
