@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,7 +21,9 @@ from .algebra.gerome import gerome_b
 from .algebra.linalg import DEFAULT_RTOL
 from .errors import InputError
 from .model.grasp_model import GraspModel
-from .quality.summary import GraspQuality, assess
+
+if TYPE_CHECKING:  # the quality stage (scipy.spatial's qhull) is imported only when asked for
+    from .quality.summary import GraspQuality
 
 __all__ = ["Analysis", "analyze", "METHODS"]
 
@@ -262,5 +265,10 @@ def _analyze(model, inputs, values, rtol, exact, method, source, extra, quality,
                 raise InputError(f"d{name} has non-finite entries; expected finite values")
             vectors[name] = v
         response = cf.response(vectors)
-    measures = assess(model, cf, dec, cones=cones, length=length) if quality else None
+    if quality:
+        from .quality.summary import assess
+
+        measures = assess(model, cf, dec, cones=cones, length=length)
+    else:
+        measures = None
     return Analysis(model, fgm, cf, dec, vectors, response, source, dict(extra or {}), measures)

@@ -198,3 +198,28 @@ def test_report_prints_physical_maps_with_significant_digits(capsys):
     assert main(["analyze", str(root / "seed_power_grasp.toml"), "--exact"]) == 0
     out = capsys.readouterr().out
     assert "nullspace from the exact" not in out and "exact rational arithmetic" in out
+
+
+_GL_PROBE = """
+import os, sys
+from graspkit.cli import main
+import contextlib, io
+with contextlib.redirect_stdout(io.StringIO()):
+    code = main([{argv}])
+loaded = sorted(m for m in sys.modules if m in ("glfw", "mujoco.egl", "mujoco.osmesa"))
+print(code, os.environ.get("MUJOCO_GL"), loaded)
+"""
+
+
+@pytest.mark.parametrize(("env", "expected"), [
+    ({}, "0 disable []"),  # analyze does not render: no GL stack to import
+    ({"MUJOCO_GL": "egl"}, "0 egl ['mujoco.egl']"),  # a user's setting stands
+])
+def test_commands_that_do_not_render_import_no_gl(env, expected):
+    import os
+
+    root = Path(__file__).resolve().parents[1]
+    base = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    probe = _GL_PROBE.format(argv='"analyze", ' + repr(str(root / "models" / "seed_power_grasp.toml")))
+    out = subprocess.run([sys.executable, "-c", probe], env={**base, **env}, capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == expected, out.stderr
