@@ -5,7 +5,7 @@
                           [--rtol R] [--exact] [--method lu|gerome-b] [--matrices]
     graspkit extract SPEC.toml -o FILE.npz [--force]
     graspkit validate SPEC.toml [--dref ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
-                                [--mode springs|contacts|statics] [--rrd FILE] [--force] [--json]
+                                [--mode statics|springs|contacts] [--rrd FILE] [--force] [--json]
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
     graspkit steer SPEC.toml (--target-u ..|--target-margin M|--target-fc ..|--load K|--target-w ..)
                              [--steps N] [--budget S] [--json] [--rrd FILE] [--png FILE] [--force]
@@ -125,9 +125,10 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--amplitudes", type=_vector, metavar="a1,a2,..", help="amplitudes (default 0.01,0.003,0.001)")
     v.add_argument("--budget", type=float, default=300.0, metavar="SECONDS",
                    help="wall-clock limit of one replay (default 300)")
-    v.add_argument("--mode", choices=("springs", "contacts", "statics"), default="springs",
-                   help="springs: contacts as graspkit's linear springs, simulated (default); contacts: MuJoCo's own "
-                        "contacts; statics: the same model as springs, its exact equilibria by Newton's method")
+    v.add_argument("--mode", choices=("statics", "springs", "contacts"), default=None,
+                   help="statics: the exact equilibria of graspkit's contact springs by Newton's method (default; "
+                        "milliseconds a replay); springs: the same model simulated to rest; contacts: MuJoCo's own "
+                        "contacts (the default for a rolling-contact spec)")
     v.add_argument("--rrd", metavar="FILE", help="write a Rerun recording of the replays")
     v.add_argument("--force", action="store_true", help="overwrite the recording if it exists")
     v.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
@@ -295,7 +296,7 @@ def cmd_extract(args) -> int:
 
 def cmd_validate(args) -> int:
     from .scene.grasp import load_grasp
-    from .sim.validation import DEFAULT_AMPLITUDES, input_cases, make_replay, subspace_cases, validate
+    from .sim.validation import DEFAULT_AMPLITUDES, default_mode, input_cases, make_replay, subspace_cases, validate
 
     _refuse_existing(args.rrd, args.force)
     grasp = load_grasp(args.spec, progress=_progress)
@@ -313,7 +314,8 @@ def cmd_validate(args) -> int:
                          "expected 0 < a <= 1 (small, e.g. 0.01,0.003,0.001: the linearization's regime)")
     if not args.budget > 0:
         raise InputError(f"--budget must be positive seconds, got {args.budget}")
-    replay = make_replay(grasp, args.mode)
+    mode = args.mode or default_mode(grasp)
+    replay = make_replay(grasp, mode)
     replay.budget = args.budget
     hooks = {}
     recorder = None
@@ -324,7 +326,7 @@ def cmd_validate(args) -> int:
         logging = ValidationRecording(recorder, replay)
         hooks = dict(on_case=logging.start_case, on_frame=logging.frame, frame_every=logging.frame_every)
     try:
-        result = validate(grasp, mode=args.mode, cases=cases, amplitudes=amplitudes, progress=_progress, replay=replay,
+        result = validate(grasp, mode=mode, cases=cases, amplitudes=amplitudes, progress=_progress, replay=replay,
                           **hooks)
         if recorder is not None:
             logging.finish(result)

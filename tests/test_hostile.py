@@ -148,7 +148,7 @@ CLI_CASES = [
     (["analyze", MODELS / "seed_power_grasp.xml"], "is an MJCF scene; graspkit reads a grasp spec (.toml)"),
     (["analyze", MODELS], "is a folder; expected a grasp spec (.toml) or a matrix file"),
     (["validate", SEED, "--amplitudes", "1e300"], "expected 0 < a <= 1"),
-    (["validate", SEED, "--budget", "0.001"], "ran out of its wall-clock budget of 0.001 s"),
+    (["validate", SEED, "--mode", "springs", "--budget", "0.001"], "ran out of its wall-clock budget of 0.001 s"),
     (["analyze", MODELS / "seed_power_grasp_synergy.toml", "--dq-r", "0,0,0,0,0,0,0,0"], "dq_r cannot be an input"),
     (["batch", SEED, "-o", "{tmp}/r.parquet", "--engine", "ray", "--address", "127.0.0.1:1"], "nothing answers there"),
 ]
@@ -272,7 +272,7 @@ def test_a_mat_file_that_claims_terabytes_is_refused_before_reading(tmp_path, ca
 def test_ctrl_c_is_one_line(tmp_path):
     import signal
 
-    proc = subprocess.Popen([sys.executable, "-m", "graspkit", "validate", str(SEED), "--amplitudes", "0.01,0.001",
+    proc = subprocess.Popen([sys.executable, "-m", "graspkit", "validate", str(SEED), "--mode", "springs", "--amplitudes", "0.01,0.001",
                              "--rrd", "v.rrd"], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=tmp_path)
     for line in proc.stderr:
         if "case" in line or "settl" in line or "replay" in line:

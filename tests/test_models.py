@@ -11,7 +11,7 @@ import pytest
 from graspkit import analysis
 from graspkit.errors import SimulationError
 from graspkit.scene.grasp import load_grasp
-from graspkit.sim.validation import validate
+from graspkit.sim.validation import default_mode, validate
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 SCENES = sorted(MODELS.glob("*.xml"))
@@ -69,10 +69,12 @@ def test_spec_validates_by_simulation(path):
     needs(path)
     grasp = load_grasp(path, progress=lambda s: None)
     if rolling(path):  # MuJoCo's contact mechanics: contacts mode validates them (test_contacts_mode.py)
+        assert default_mode(grasp) == "contacts"
         with pytest.raises(SimulationError, match="--mode contacts"):
-            validate(grasp, amplitudes=(1e-2,))
+            validate(grasp, mode="springs", amplitudes=(1e-2,))
         return
-    result = validate(grasp, amplitudes=(1e-2, 3e-3, 1e-3))
+    assert default_mode(grasp) == "statics"
+    result = validate(grasp, mode="springs", amplitudes=(1e-2, 3e-3, 1e-3))
     assert result.all_settled and result.reference_residual < 1e-9 * max(1.0, float(abs(grasp.fc).max()))
     orders = [o for c in result.cases for o in c.order.values() if o is not None]
     assert orders and min(orders) >= 1.9

@@ -44,7 +44,8 @@ def text_log(path):
 @pytest.fixture(scope="module")
 def validation_rrd(tmp_path_factory):
     path = tmp_path_factory.mktemp("rrd") / "validation.rrd"
-    assert main(["validate", str(SPEC), "--dsigma-r", "1", "--amplitudes", "0.002,0.001", "--rrd", str(path)]) == 0
+    assert main(["validate", str(SPEC), "--dsigma-r", "1", "--amplitudes", "0.002,0.001", "--mode", "springs",
+                 "--rrd", str(path)]) == 0
     return path
 
 

@@ -106,7 +106,7 @@ def test_not_settling_is_reported_and_divergence_raises(synergy_grasp):
 
 def test_validate_cli_json(capsys):
     spec = str(ROOT / "models" / "seed_power_grasp_synergy.toml")
-    code = main(["validate", spec, "--dsigma-r", "1", "--amplitudes", "0.004,0.002,0.001", "--json"])
+    code = main(["validate", spec, "--dsigma-r", "1", "--amplitudes", "0.004,0.002,0.001", "--mode", "springs", "--json"])
     captured = capsys.readouterr()
     assert code == 0
     doc = json.loads(captured.out)
@@ -190,3 +190,12 @@ def test_object_frame_wrench_can_leave_a_grasp_unheld(tmp_path):
     spec.write_text((SCENES / "pinch.toml").read_text() + '\n[conventions]\nwrench = "object"\n')
     with pytest.raises(SingularFGMError, match="object is not held"):
         validate(load_grasp(spec, progress=lambda s: None), cases=[("dw", np.eye(6)[0], np.zeros(2))])
+
+
+def test_the_default_replay_is_statics(capsys):
+    """validate without --mode solves the equilibria (statics); the JSON names the mode."""
+    spec = str(ROOT / "models" / "seed_power_grasp_synergy.toml")
+    assert main(["validate", spec, "--dsigma-r", "1", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["mode"] == "statics" and all(doc["cases"][0]["settled"])
+    assert doc["cases"][0]["order"]["fc"] >= 1.9

@@ -34,7 +34,8 @@ from ..errors import GraspkitError, InputError
 from ..scene.grasp import Grasp
 
 __all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
-           "validated_variables", "input_cases", "MODES", "make_replay"]
+           "validated_variables", "input_cases", "MODES", "make_replay",
+           "default_mode"]
 
 #: the variables every validation compares; an actuation chain adds its own outputs
 VARIABLES = ("fc", "u", "q", "tau")
@@ -215,6 +216,14 @@ def subspace_cases(grasp: Grasp, name: str) -> list[tuple[str, np.ndarray, np.nd
     return [(f"{name}[{k}]", sub.vector(k)["w"], sub.vector(k)[ref]) for k in range(sub.dim)]
 
 
+def default_mode(grasp: Grasp) -> str:
+    """The replay a validation runs unless told: the exact statics of the material-point model
+    (milliseconds a replay), or MuJoCo's own contacts for the rolling model, which only
+    contacts mode replays."""
+    spec = grasp.spec
+    return "contacts" if spec is not None and spec.conventions.contact == "rolling" else "statics"
+
+
 def make_replay(grasp: Grasp, mode: str):
     """The replay of ``mode`` (one of :data:`MODES`) for ``grasp``."""
     if mode == "springs":
@@ -242,7 +251,7 @@ def fit_order(amplitudes: Sequence[float], errors: Sequence[float]) -> float | N
 def validate(
     grasp: Grasp,
     *,
-    mode: str = "springs",
+    mode: str | None = None,
     cases: Sequence[tuple[str, np.ndarray, np.ndarray]] | None = None,
     amplitudes: Sequence[float] = DEFAULT_AMPLITUDES,
     progress: Callable[[str], None] | None = None,
@@ -254,8 +263,9 @@ def validate(
 ) -> Validation:
     """Replay ``cases`` (default :func:`unit_cases`) at ``amplitudes`` and compare with eq. (18).
 
-    ``mode`` is one of :data:`MODES`; ``precision`` defaults to the replay's own
-    (:data:`PRECISION` for the simulations, Newton's resolution for statics)."""
+    ``mode`` is one of :data:`MODES` (default :func:`default_mode`); ``precision`` defaults to
+    the replay's own (:data:`PRECISION` for the simulations, Newton's resolution for statics)."""
+    mode = default_mode(grasp) if mode is None else mode
     if mode not in MODES:
         raise InputError(f"mode {mode!r} is unknown; expected one of {', '.join(MODES)}")
     amplitudes = tuple(float(a) for a in amplitudes)
