@@ -32,7 +32,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-__all__ = ["Tree", "force_derivative"]
+__all__ = ["Tree", "force_derivative", "generalized_force"]
 
 
 class Tree:
@@ -62,6 +62,10 @@ class Tree:
         self.carries = carries
         self.root = model.body_rootid[model.dof_bodyid]  # the tree of every dof
 
+    def below(self, bodies) -> np.ndarray:
+        """(len(bodies), nv) float: 1 where the dof moves the body (a wrench on it loads the dof)."""
+        return self.moves[np.asarray(bodies, dtype=int)].astype(float)
+
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -77,6 +81,16 @@ def skew(v: np.ndarray) -> np.ndarray:
     out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
     out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
     return out
+
+
+def generalized_force(tree: Tree, data: mujoco.MjData, below: np.ndarray, points, F, M) -> np.ndarray:
+    """(nv,) tau_j = cdof_j . sum_i W_i of the world wrenches (F_i, M_i) at ``points`` on bodies
+    with ``below = tree.below(bodies)``: what ``mj_applyFT`` adds for each, for all at once.
+    ``data`` needs ``mj_comPos`` at the current configuration."""
+    S_lin = below.T @ F
+    S_ang = below.T @ (M + cross(points, F)) - cross(data.subtree_com[tree.root], S_lin)
+    cdof = data.cdof
+    return np.einsum("jd,jd->j", cdof[:, :3], S_ang) + np.einsum("jd,jd->j", cdof[:, 3:], S_lin)
 
 
 def force_derivative(tree: Tree, data: mujoco.MjData, bodies, points, F, M, jac, P, Omega, rows, cols) -> np.ndarray:

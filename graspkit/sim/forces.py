@@ -15,8 +15,9 @@ import mujoco
 import numpy as np
 
 from ..errors import SimulationError
+from ..scene.derivatives import Tree, generalized_force
 
-__all__ = ["SpringForces", "rotvec", "refuse_rolling"]
+__all__ = ["SpringForces", "rotvec", "rotvecs", "refuse_rolling"]
 
 
 def rotvec(R: np.ndarray) -> np.ndarray:
@@ -26,6 +27,20 @@ def rotvec(R: np.ndarray) -> np.ndarray:
     vec = np.zeros(3)
     mujoco.mju_quat2Vel(vec, quat, 1.0)
     return vec
+
+
+def rotvecs(R: np.ndarray) -> np.ndarray:
+    """The rotation vectors of rotation matrices ``R`` (n, 3, 3): theta / sin(theta) times the
+    axial part of (R - R^T) / 2, with theta = atan2(sin, cos); near a half turn, where that part
+    vanishes, by :func:`rotvec` one by one."""
+    v = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=-1)
+    sin = np.linalg.norm(v, axis=1)
+    cos = 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0)
+    theta = np.arctan2(sin, cos)
+    out = v * np.where(sin > 1e-8, theta / np.maximum(sin, 1e-300), 1.0 + theta**2 / 6)[:, None]
+    for i in np.flatnonzero(cos < -0.9):
+        out[i] = rotvec(R[i])
+    return out
 
 
 def refuse_rolling(grasp, what: str) -> None:
@@ -43,15 +58,31 @@ class SpringForces:
 
     def __init__(self, grasp, model: mujoco.MjModel, data: mujoco.MjData):
         self.model, self.data = model, data
-        self.contacts = grasp.material
-        self.sizes = [c.size for c in self.contacts]
+        self.contacts = cs = grasp.material
+        self.sizes = [c.size for c in cs]
         self.point = grasp.spec.conventions.jacobian
         self.frame = grasp.spec.conventions.wrench
         self.fc0 = grasp.fc.copy()
         self.Kc = grasp.model.Kc
         data.qpos[:] = grasp.scene.qpos_ref
         mujoco.mj_kinematics(model, data)
-        self.R_ref = {b: data.xmat[b].reshape(3, 3).copy() for c in self.contacts for b in (c.hand_body, c.object_body)}
+        self.R_ref = {b: data.xmat[b].reshape(3, 3).copy() for c in cs for b in (c.hand_body, c.object_body)}
+        # every contact at once: bodies, material points, frames, reference rotations, selections
+        n = len(cs)
+        self._hand = np.array([c.hand_body for c in cs], dtype=int)
+        self._obj = np.array([c.object_body for c in cs], dtype=int)
+        self._r_hand = np.array([c.r_hand for c in cs]).reshape(n, 3, 1)
+        self._r_obj = np.array([c.r_object for c in cs]).reshape(n, 3, 1)
+        self._frames = np.array([c.frame for c in cs]).reshape(n, 3, 3)
+        self._hand_ref_T = np.array([self.R_ref[b].T for b in self._hand]).reshape(n, 3, 3)
+        self._obj_ref_T = np.array([self.R_ref[b].T for b in self._obj]).reshape(n, 3, 3)
+        self._B = np.zeros((sum(self.sizes), 6 * n))  # block diagonal: the kept components
+        start = 0
+        for i, c in enumerate(cs):
+            self._B[start : start + c.size, 6 * i : 6 * i + 6] = c.B
+            start += c.size
+        self._tree = Tree(model)
+        self._below = self._tree.below(np.concatenate([self._obj, self._hand]))  # object points, then hand
 
     def contact_frame(self, c) -> tuple[np.ndarray, np.ndarray]:
         """(R_c, p_o): contact ``c``'s object-attached frame and object material point, now."""
@@ -59,46 +90,43 @@ class SpringForces:
         Ro = d.xmat[c.object_body].reshape(3, 3)
         return Ro @ self.R_ref[c.object_body].T @ c.frame, d.xpos[c.object_body] + Ro @ c.r_object
 
-    def displacement(self) -> np.ndarray:
+    def _now(self) -> tuple[np.ndarray, ...]:
+        """(R_c, p_o, p_h, R_h, dR_o) of every contact at the current kinematics."""
+        d, n = self.data, len(self.contacts)
+        Rh, Ro = d.xmat[self._hand].reshape(n, 3, 3), d.xmat[self._obj].reshape(n, 3, 3)
+        dRo = Ro @ self._obj_ref_T
+        p_h = d.xpos[self._hand] + (Rh @ self._r_hand)[..., 0]
+        p_o = d.xpos[self._obj] + (Ro @ self._r_obj)[..., 0]
+        return dRo @ self._frames, p_o, p_h, Rh, dRo
+
+    def displacement(self, now=None) -> np.ndarray:
         """p (c,): each contact's hand material frame relative to the object's, in the contact
         frame (translation R_c^T (p_h - p_o), then the rotation vector of the relative rotation),
-        the components its model keeps; zero at the reference."""
-        d = self.data
-        p = []
-        for c in self.contacts:
-            Rh, Ro = d.xmat[c.hand_body].reshape(3, 3), d.xmat[c.object_body].reshape(3, 3)
-            dRo = Ro @ self.R_ref[c.object_body].T
-            Rc = dRo @ c.frame
-            p_h = d.xpos[c.hand_body] + Rh @ c.r_hand
-            p_o = d.xpos[c.object_body] + Ro @ c.r_object
-            rel = rotvec((Rh @ self.R_ref[c.hand_body].T) @ dRo.T)
-            p.append(c.B @ np.concatenate([Rc.T @ (p_h - p_o), Rc.T @ rel]))
-        return np.concatenate(p)
+        the components its model keeps; zero at the reference. ``now``: :meth:`_now`'s, if done."""
+        Rc, p_o, p_h, Rh, dRo = self._now() if now is None else now
+        rel = rotvecs(Rh @ self._hand_ref_T @ dRo.transpose(0, 2, 1))
+        RcT = Rc.transpose(0, 2, 1)
+        local = np.concatenate([RcT @ (p_h - p_o)[..., None], RcT @ rel[..., None]], axis=1)  # (n, 6, 1)
+        return self._B @ local.reshape(-1)
 
-    def apply(self, fc: np.ndarray, qfrc: np.ndarray) -> None:
+    def apply(self, fc: np.ndarray, qfrc: np.ndarray, now=None) -> None:
         """Add the generalized forces of the contact forces ``fc`` (c,) to ``qfrc`` (nv,): fc on
         the object at its material points, -fc on the hand links at theirs (at the object's for
         ``conventions.jacobian = "coincident"``). On the hand dofs this adds -J(q, u)^T fc, on
-        the object chain G(u) fc."""
-        m, d = self.model, self.data
-        start = 0
-        for c, size in zip(self.contacts, self.sizes):
-            Rc, p_o = self.contact_frame(c)
-            w6 = c.B.T @ fc[start : start + size]
-            start += size
-            F, M = Rc @ w6[:3], Rc @ w6[3:]
-            mujoco.mj_applyFT(m, d, F, M, p_o, c.object_body, qfrc)
-            if self.point == "material":
-                p_h = d.xpos[c.hand_body] + d.xmat[c.hand_body].reshape(3, 3) @ c.r_hand
-            else:
-                p_h = p_o
-            mujoco.mj_applyFT(m, d, -F, -M, p_h, c.hand_body, qfrc)
+        the object chain G(u) fc. Needs ``mj_comPos`` at the current configuration."""
+        Rc, p_o, p_h, _, _ = self._now() if now is None else now
+        w6 = (self._B.T @ fc).reshape(-1, 2, 3)  # force, moment in the frame axes
+        F, M = (Rc @ w6[:, 0, :, None])[..., 0], (Rc @ w6[:, 1, :, None])[..., 0]
+        points = np.concatenate([p_o, p_h if self.point == "material" else p_o])
+        qfrc += generalized_force(self._tree, self.data, self._below, points, np.concatenate([F, -F]),
+                                  np.concatenate([M, -M]))
 
     def springs(self, qfrc: np.ndarray) -> np.ndarray:
         """fc = fc0 + K_c p between the material points (shape (c,)); their forces on the object
         and the hand links are added to ``qfrc`` (nv,)."""
-        fc = self.fc0 + self.Kc @ self.displacement()
-        self.apply(fc, qfrc)
+        now = self._now()
+        fc = self.fc0 + self.Kc @ self.displacement(now)
+        self.apply(fc, qfrc, now)
         return fc
 
     def wrench(self, w: np.ndarray, qfrc: np.ndarray, object_dofs: np.ndarray) -> None:

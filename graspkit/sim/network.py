@@ -38,8 +38,10 @@ class ActuationNetwork:
         self._Aq = M[np.ix_(r, fgm.cols.indices(["q"]))]
         self._Ar = M[np.ix_(r, fgm.cols.indices([act.reference]))]
         tau = self.layout.slice("tau")
-        self.joint_stiffness = -scipy.linalg.lu_solve(self._lu, self._Aq)[tau]
-        self.input_torque = -scipy.linalg.lu_solve(self._lu, self._Ar)[tau]
+        self._Xq = -scipy.linalg.lu_solve(self._lu, self._Aq)  # x = Xq dq + Xr dr where the chain is linear
+        self._Xr = -scipy.linalg.lu_solve(self._lu, self._Ar)
+        self.joint_stiffness = self._Xq[tau]
+        self.input_torque = self._Xr[tau]
         self.tau0 = tau0
         nonlinear = synergy is not None and not synergy.is_constant and "joint_elasticity" in self.rows
         self.synergy = synergy if nonlinear else None
@@ -50,10 +52,10 @@ class ActuationNetwork:
             self.Kq = np.asarray(fgm.block("joint_elasticity", "q"))
 
     def solve(self, dq: np.ndarray, dr: np.ndarray) -> dict[str, np.ndarray]:
-        rhs = self._Aq @ dq + self._Ar @ dr
         if self.synergy is None:
-            return self.layout.split(-scipy.linalg.lu_solve(self._lu, rhs))
-        x = self._last if self._last is not None else -scipy.linalg.lu_solve(self._lu, rhs)
+            return self.layout.split(self._Xq @ dq + self._Xr @ dr)
+        rhs = self._Aq @ dq + self._Ar @ dr
+        x = self._last if self._last is not None else self._Xq @ dq + self._Xr @ dr
         for _ in range(30):  # chord iterations, warm-started from the previous step's solution
             x_new = -scipy.linalg.lu_solve(self._lu, rhs + self._remainder(x, dr))
             done = np.max(np.abs(x_new - x)) <= 1e-12 * max(float(np.max(np.abs(x_new))), 1e-300)
