@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from . import __version__
 from .algebra.linalg import DEFAULT_RTOL
 from .commands import (  # noqa: F401 - view_command, viewer_url re-exported
+    choose_gl,
     cmd_batch,
     cmd_optimize,
     cmd_quality,
@@ -394,9 +395,6 @@ def cmd_symbolic(args) -> int:
     return 0
 
 
-#: the commands that may draw with MuJoCo's offscreen renderer (io.render): only they set up EGL
-RENDERING = ("render", "report", "steer", "optimize")
-
 COMMANDS = {"symbolic": cmd_symbolic, "batch": cmd_batch, "extract": cmd_extract, "validate": cmd_validate,
             "animate": cmd_animate, "steer": cmd_steer, "optimize": cmd_optimize,
             "quality": cmd_quality, "view": cmd_view, "render": cmd_render, "report": cmd_report}
@@ -419,11 +417,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parse(_join_negative_vectors(sys.argv[1:] if argv is None else argv))
-    if "MUJOCO_GL" not in os.environ:  # read when MuJoCo is imported; a user's setting stands
-        if args.command not in RENDERING:
-            os.environ["MUJOCO_GL"] = "disable"  # no GL stack to import (glfw or EGL: 40-130 ms)
-        elif not os.environ.get("DISPLAY"):
-            os.environ["MUJOCO_GL"] = "egl"  # offscreen rendering
+    choose_gl(args.command)
     from ._threads import limit_process
 
     limit_process()  # the command's own process: small dense algebra runs fastest on one BLAS thread

@@ -15,7 +15,7 @@ MAX_PIXELS = 8192  # offscreen framebuffers larger than this fail on common GL d
 #: MuJoCo's warnings in a command (kept out of MUJOCO_LOG.TXT in the user's folder)
 MUJOCO_WARNINGS: list[str] = []
 
-__all__ = ["progress", "refuse_existing", "mujoco_quietly", "cmd_render", "cmd_report", "run_viewer", "cmd_view", "view_command", "viewer_url", "cmd_batch",
+__all__ = ["choose_gl", "progress", "refuse_existing", "mujoco_quietly", "cmd_render", "cmd_report", "run_viewer", "cmd_view", "view_command", "viewer_url", "cmd_batch",
            "cmd_steer", "cmd_optimize", "optimum_report", "cmd_quality"]
 
 
@@ -57,6 +57,22 @@ def view_command(path: str, *, web: bool, port: int = 9090, grpc_port: int = 987
     if web:
         cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
     return cmd
+
+
+#: the commands that may draw with MuJoCo's offscreen renderer (io.render): only they set up EGL
+RENDERING = ("render", "report", "steer", "optimize")
+
+
+def choose_gl(command: str) -> None:
+    """MUJOCO_GL for ``command``, when the user has not set it (MuJoCo reads it on import):
+    ``disable`` where nothing renders (no glfw or EGL to import: 40-130 ms), else ``egl`` without
+    a display."""
+    if "MUJOCO_GL" in os.environ:
+        return
+    if command not in RENDERING:
+        os.environ["MUJOCO_GL"] = "disable"
+    elif not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"
 
 
 def mujoco_quietly() -> None:

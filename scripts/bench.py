@@ -1,30 +1,39 @@
 #!/usr/bin/env python3
-"""Speed of graspkit's analysis against a floor measured in the same run.
+"""Speed of graspkit's analysis against floors measured in the same run.
 
-    python scripts/bench.py [--json] [--repeat N]
+    python scripts/bench.py [--json] [--repeat N] [--batch N] [--no-sweep] [--no-contacts]
 
 For each bundled grasp (the paper's example, the tripod hand and, when gymnasium-robotics is
 installed, the Shadow hand):
 
-- floor_s: what the central-difference extraction needs from MuJoCo, timed bare: the position
-  passes (mj_integratePos, mj_kinematics, mj_comPos) and the mj_jac calls at every contact's two
-  material points, for the reference and +-h on every hand and object dof (twice, with step
-  halving), plus one LU factorization of Phi_d;
-- graspkit_s: graspkit's full analysis: extraction with the derivative terms, the FGM, its
-  canonical form and the solution-space decomposition (scene loading and settling excluded);
-- ratio = graspkit_s / floor_s. Times are the minimum over ``--repeat`` runs;
+- floor_s: the least work any correct analysis needs, timed bare: one position pass at the
+  reference (mj_kinematics, mj_comPos), one mj_jac at each contact's two material points (the
+  preload terms follow from these and the dof axes, graspkit.scene.derivatives) and one LU
+  factorization of Phi_d;
+- graspkit_s: graspkit's full warm analysis: extraction with the derivative terms, the grasp
+  model and its FGM, the canonical form and the solution-space decomposition (scene loading and
+  settling excluded); stages_s the same per stage; ratio = graspkit_s / floor_s; differences_s
+  the extraction by central differences with step halving (extraction.method = "differences").
+  Times are the minimum over ``--repeat`` runs, on one BLAS thread;
 - batch: ``graspkit batch`` throughput on ``--batch`` small perturbations of the reference
   (contacts re-detected for each) per engine (local, and ray when installed, on one local
   cluster of 2 CPUs) with 1 and 2 workers: grasps/s per core, the engine's round trip per chunk,
-  the median chunk; grasps_per_s is the local engine's per core with 2 workers;
-- threads: the BLAS libraries and their thread counts outside graspkit's calls (graspkit runs its
-  small dense algebra on one BLAS thread, graspkit._threads; floor and analysis are timed so);
-- replay_springs_s, replay_statics_s: one validation replay of the first reference-input
-  direction at amplitude 1e-2, by spring-mode simulation (settled to its tolerance) and by
-  Newton on the equilibrium manifold (to a relative residual of 1e-12), set-up excluded;
+  the median chunk; grasps_per_s_per_core is the local engine's with 2 workers;
+- replay_statics_s (the default validation replay: Newton on the equilibrium manifold, to a
+  relative residual of 1e-12) and replay_springs_s (the dynamic option: spring mode settled to
+  its tolerance), for the first reference-input direction at amplitude 1e-2, set-up excluded,
+  with replay_springs_step_s per simulated step;
+- cli: ``graspkit analyze`` on the seed example as a whole process (start_s, the median of 5)
+  against the import of the libraries it needs (import_floor_s: numpy, mujoco, scipy.linalg and
+  scipy.spatial in a bare interpreter);
+- sweep: random spatial hands of #q = 10 .. 200 joints (5 per finger, 2 contacts per finger):
+  each stage's time and a bare LU of Phi_d of the same size, with fitted growth exponents
+  (log time against log #q);
 - contacts: contacts mode on the rolling seed grasps (MuJoCo's own contacts): per replay of every
   unit input at amplitude 1e-3 (settled to 1e-6 of the response, the baseline run excluded), its
-  steps, and the whole default validation (every unit input at three amplitudes, with baseline).
+  steps, and the whole default validation (every unit input at three amplitudes, with baseline);
+- threads: the BLAS libraries and their thread counts outside graspkit's calls (graspkit runs its
+  small dense algebra on one BLAS thread, graspkit._threads; floors and analyses are timed so).
 """
 
 from __future__ import annotations
@@ -32,6 +41,8 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -45,7 +56,8 @@ from graspkit._threads import blas_threads, one_blas_thread
 from graspkit.algebra.canonical import split_columns
 from graspkit.batch import run_batch
 from graspkit.model.grasp_model import GraspModel
-from graspkit.scene.extraction import Kinematics, extract
+from graspkit.scene.contact_models import selection
+from graspkit.scene.extraction import Kinematics, MaterialContact, extract
 from graspkit.scene.grasp import load_grasp
 from graspkit.sim.contacts import ContactReplay
 from graspkit.sim.manifold import Manifold, solve_equilibrium
@@ -62,6 +74,7 @@ CONTACTS = {
     "seed_power_grasp_synergy_rolling": ROOT / "models" / "seed_power_grasp_synergy_rolling.toml",
     "seed_power_grasp_rolling": ROOT / "models" / "seed_power_grasp_rolling.toml",
 }
+SWEEP = (10, 20, 50, 100, 200)
 
 
 def best(fn, repeat: int) -> float:
@@ -74,57 +87,131 @@ def best(fn, repeat: int) -> float:
     return min(times)
 
 
-def floor(grasp, repeat: int) -> float:
-    scene = grasp.scene
-    m = scene.model
-    d = mujoco.MjData(m)
-    contacts = grasp.material
-    dofs = np.concatenate([scene.hand_dofs, scene.object_dofs])
-    halving = 2 if grasp.spec.extraction.error_estimate else 1
-    jacp, jacr, qvel = np.zeros((3, m.nv)), np.zeros((3, m.nv)), np.zeros(m.nv)
+def phi_d(model: GraspModel) -> np.ndarray:
+    fgm = assemble_fgm(model)
+    dependent, _ = split_columns(fgm, ("w", model.actuation.reference))
+    return fgm.columns(dependent.names)
+
+
+def floor(kin: Kinematics, contacts, model: GraspModel, repeat: int) -> float:
+    """The least work (see the module doc) for the contacts of ``kin``'s model."""
+    m, d = kin.model, mujoco.MjData(kin.model)
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
     points = [np.zeros(3) for _ in contacts]
-    fgm = assemble_fgm(grasp.model)
-    dependent, _ = split_columns(fgm, ("w", "sigma_r"))
-    phi_d = fgm.columns(dependent.names)
+    A = phi_d(model)
+    d.qpos[:] = kin.qpos_ref
 
     def run():
-        for _ in range(1 + 2 * dofs.size * halving):
-            d.qpos[:] = scene.qpos_ref
-            mujoco.mj_integratePos(m, d.qpos, qvel, 1.0)
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            for c, p in zip(contacts, points):
-                mujoco.mj_jac(m, d, jacp, jacr, p, c.hand_body)
-                mujoco.mj_jac(m, d, jacp, jacr, p, c.object_body)
-        scipy.linalg.lu_factor(phi_d)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        for c, p in zip(contacts, points):
+            mujoco.mj_jac(m, d, jacp, jacr, p, c.hand_body)
+            mujoco.mj_jac(m, d, jacp, jacr, p, c.object_body)
+        scipy.linalg.lu_factor(A, check_finite=False)
 
     return best(run, repeat)
 
 
-def analysis(grasp, repeat: int) -> float:
-    scene, spec, gm = grasp.scene, grasp.spec, grasp.model
-    kin = Kinematics(scene.model, scene.qpos_ref, scene.hand_dofs, scene.object_dofs)
+def stages(kin: Kinematics, contacts, fc, model: GraspModel, repeat: int, **conventions) -> dict:
+    """graspkit's warm analysis of a grasp: per stage and whole (minimum over ``repeat`` runs)."""
+    params = {k: v for k, v in model.parameters().items() if k not in ("G", "J", "Qj", "Uj", "Ug")}
 
-    def run():
-        ex = extract(kin, list(grasp.material), grasp.fc, step=spec.extraction.step,
-                     error_estimate=spec.extraction.error_estimate, point=spec.conventions.jacobian,
-                     wrench=spec.conventions.wrench)
-        params = {k: v for k, v in gm.parameters().items() if k not in ("G", "J", "Qj", "Uj", "Ug")}
-        model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, **params, contact_sizes=gm.contact_sizes,
-                           actuation=gm.actuation)
-        fgm = assemble_fgm(model)
+    def extraction():
+        return extract(kin, contacts, fc, **conventions)
+
+    def grasp_model(ex):
+        return GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, **params, contact_sizes=model.contact_sizes,
+                          actuation=model.actuation)
+
+    def whole():
+        fgm = assemble_fgm(grasp_model(extraction()))
         decompose(fgm, canonical=canonical_form(fgm))
 
-    return best(run, repeat)
+    ex = extraction()
+    fgm = assemble_fgm(grasp_model(ex))
+    cf = canonical_form(fgm)
+    return {
+        "graspkit_s": best(whole, repeat),
+        "stages_s": {"extraction": best(extraction, repeat),
+                     "model_and_fgm": best(lambda: assemble_fgm(grasp_model(ex)), repeat),
+                     "canonical": best(lambda: canonical_form(fgm), repeat),
+                     "decompose": best(lambda: decompose(fgm, canonical=cf), repeat)},
+        "differences_s": best(lambda: extract(kin, contacts, fc, method="differences", **conventions),
+                              max(1, repeat // 4)),
+    }
 
 
-def replays(grasp, repeat: int) -> tuple[float, float]:
-    """(spring-mode replay, statics replay) of the first unit case at amplitude 1e-2 [s]."""
+def replays(grasp, repeat: int) -> dict:
+    """The statics and spring-mode replays of the first unit case at amplitude 1e-2 [s]."""
     _, dw, dref = unit_cases(grasp)[0]
     springs, manifold = SpringReplay(grasp), Manifold(grasp)
+    steps = springs.run(dw=1e-2 * dw, dref=1e-2 * dref).settle.steps
     t_springs = best(lambda: springs.run(dw=1e-2 * dw, dref=1e-2 * dref), min(repeat, 3))
     t_statics = best(lambda: solve_equilibrium(manifold, w=1e-2 * dw, reference=1e-2 * dref), repeat)
-    return t_springs, t_statics
+    return {"replay_statics_s": t_statics, "replay_springs_s": t_springs, "replay_springs_steps": int(steps),
+            "replay_springs_step_s": t_springs / max(steps, 1)}
+
+
+def process_seconds(argv, runs: int = 5, env=None) -> float:
+    """Median wall time of a whole process."""
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def cli_start() -> dict:
+    """``graspkit analyze`` of the seed example as a process, against the imports it needs."""
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}  # the CLI's own choice (no GL)
+    start = process_seconds([sys.executable, "-m", "graspkit", "analyze", str(ROOT / "models" / "seed_power_grasp.toml")],
+                            env=env)
+    imports = process_seconds([sys.executable, "-c", "import numpy, mujoco, scipy.linalg, scipy.spatial"],
+                              env={**env, "MUJOCO_GL": "disable"})
+    return {"start_s": start, "import_floor_s": imports, "ratio": start / imports}
+
+
+def _sweep_hand(nq: int, seed: int = 0):
+    """A random spatial hand of ``nq`` joints (tests/spatial.py), its kinematics, contacts and model."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from spatial import hand_mjcf, random_spatial_hand
+
+    rng = np.random.default_rng(seed)
+    fingers = nq // 5
+    hand = random_spatial_hand(rng, fingers=fingers, joints=5)
+    m = mujoco.MjModel.from_xml_string(hand_mjcf(hand))
+    body = {"object": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")}
+    names = {3: "hard_finger", 4: "soft_finger", 6: "complete"}
+    contacts = [MaterialContact(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"f{c.finger}l{c.link}"), body["object"],
+                                np.asarray(c.local, float), hand._reference_point(c) - hand.origin, c.frame,
+                                selection(names[c.size])) for c in hand.contacts]
+    hand_dofs = [m.jnt_dofadr[m.joint(f"f{f}j{j}").id] for f in range(fingers) for j in range(5)]
+    object_dofs = [m.jnt_dofadr[m.joint(n).id] for n in ("ux", "uy", "uz", "urx", "ury", "urz")]
+    kin = Kinematics(m, m.qpos0, hand_dofs, object_dofs)
+    fc = np.concatenate([c.preload for c in hand.contacts])
+    ex = extract(kin, contacts, fc)
+    sizes = [c.size for c in contacts]
+    ns = 2
+    model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, contact_sizes=sizes,
+                       Kc=[np.diag(rng.uniform(100, 1000, size=s)) for s in sizes], Kq=rng.uniform(1, 20, size=nq),
+                       S=rng.normal(size=(nq, ns)), Ks=np.diag(rng.uniform(1, 10, size=ns)))
+    return kin, contacts, fc, model
+
+
+def sweep(repeat: int) -> dict:
+    """Stage times and a bare LU against #q (see the module doc), with growth exponents."""
+    rows = []
+    for nq in SWEEP:
+        kin, contacts, fc, model = _sweep_hand(nq)
+        A = phi_d(model)
+        t = stages(kin, contacts, fc, model, max(3, repeat // 4))
+        rows.append({"q": nq, "contacts": len(contacts), "phi_d": A.shape[0], **t["stages_s"], "graspkit": t["graspkit_s"],
+                     "lu": best(lambda: scipy.linalg.lu_factor(A, check_finite=False), repeat)})
+    q = np.log([r["q"] for r in rows])
+    exponents = {k: float(np.polyfit(q, np.log([r[k] for r in rows]), 1)[0])
+                 for k in ("extraction", "model_and_fgm", "canonical", "decompose", "graspkit", "lu")}
+    return {"rows": rows, "growth_exponents": exponents}
 
 
 def contacts_mode(spec) -> dict:
@@ -164,7 +251,10 @@ def main() -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=20)
     parser.add_argument("--batch", type=int, default=400, help="configurations for the batch throughput (0: skip)")
+    parser.add_argument("--no-sweep", action="store_true", help="skip the size sweep")
+    parser.add_argument("--no-contacts", action="store_true", help="skip contacts mode")
     args = parser.parse_args()
+    say = (lambda *a: None) if args.json else print
     engines = ["local"]
     if args.batch and importlib.util.find_spec("ray") is not None:
         import logging
@@ -180,41 +270,55 @@ def main() -> int:
                   file=sys.stderr)
             continue
         grasp = load_grasp(spec, progress=lambda s: None)
-        f, g = floor(grasp, args.repeat), analysis(grasp, args.repeat)
+        scene, conv = grasp.scene, grasp.spec.conventions
+        kin = Kinematics(scene.model, scene.qpos_ref, scene.hand_dofs, scene.object_dofs)
+        contacts = list(grasp.material)
+        f = floor(kin, contacts, grasp.model, args.repeat)
+        t = stages(kin, contacts, grasp.fc, grasp.model, args.repeat, point=conv.jacobian, wrench=conv.wrench)
         sz = grasp.model.sizes
-        results[name] = {"floor_s": f, "graspkit_s": g, "ratio": g / f, "joints": sz["q"], "contacts": len(grasp.contacts),
-                         "fc": sz["fc"], "fgm": list(assemble_fgm(grasp.model).shape)}
-        t_springs, t_statics = replays(grasp, args.repeat)
-        results[name].update(replay_springs_s=t_springs, replay_statics_s=t_statics)
-        rate = None
+        r = results[name] = {"floor_s": f, **t, "ratio": t["graspkit_s"] / f, "joints": sz["q"],
+                             "contacts": len(grasp.contacts), "fc": sz["fc"], "fgm": list(assemble_fgm(grasp.model).shape)}
+        r.update(replays(grasp, args.repeat))
         if args.batch:
             rng = np.random.default_rng(0)
-            qpos = np.tile(grasp.scene.source_data.qpos, (args.batch, 1))
-            hand = grasp.scene.source_model.jnt_qposadr[[grasp.scene.source_model.joint(j).id for j in grasp.joints]]
+            qpos = np.tile(scene.source_data.qpos, (args.batch, 1))
+            hand = scene.source_model.jnt_qposadr[[scene.source_model.joint(j).id for j in grasp.joints]]
             qpos[:, hand] += rng.normal(scale=1e-4, size=(args.batch, hand.size))
-            results[name]["batch"] = batches(spec, qpos, engines)
-            rate = results[name]["batch"]["local"]["2"]["grasps_per_s_per_core"]
-            results[name]["grasps_per_s"] = rate
-        if not args.json:
-            print(f"{name:28s} floor {f * 1e3:8.3f} ms   graspkit {g * 1e3:8.3f} ms   ratio {g / f:6.2f}   "
-                  + (f"batch {rate:7.1f} grasps/s/core   " if rate else "")
-                  + f"replay springs {t_springs * 1e3:7.1f} ms, statics {t_statics * 1e3:6.2f} ms   "
-                  + f"({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {results[name]['fgm']})")
-        if args.batch and not args.json:
-            for engine, by in results[name]["batch"].items():
-                print(f"{'':28s} batch {engine:5s} " + "   ".join(
-                    f"{w} worker(s) {b['grasps_per_s_per_core']:6.1f} grasps/s/core (chunks of {b['chunk_rows']:g}, "
-                    f"round trip {b['overhead_per_chunk_s'] * 1e3:.2f} ms)" for w, b in by.items()))
-    contacts = {}
-    for name, spec in CONTACTS.items():
-        contacts[name] = c = contacts_mode(spec)
-        if not args.json:
-            print(f"{name:34s} contacts mode: {c['replay_s'] * 1e3:7.1f} ms per replay ({c['replay_steps']} steps of "
-                  f"{c['time_step_s'] * 1e3:.2f} ms), validation {c['validation_s']:5.1f} s, "
-                  + ("agrees" if c["agrees"] else "DISAGREES"))
-    threads = blas_threads()
+            r["batch"] = batches(spec, qpos, engines)
+            r["grasps_per_s_per_core"] = r["batch"]["local"]["2"]["grasps_per_s_per_core"]
+        st = r["stages_s"]
+        say(f"{name:26s} floor {f * 1e3:6.3f} ms  graspkit {t['graspkit_s'] * 1e3:6.3f} ms  ratio {r['ratio']:5.2f}  "
+            f"(extraction {st['extraction'] * 1e3:.3f}, model+FGM {st['model_and_fgm'] * 1e3:.3f}, canonical "
+            f"{st['canonical'] * 1e3:.3f}, decompose {st['decompose'] * 1e3:.3f}; by differences the extraction takes "
+            f"{t['differences_s'] * 1e3:.2f})  ({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {r['fgm']})")
+        say(f"{'':26s} replay statics {r['replay_statics_s'] * 1e3:.2f} ms, springs {r['replay_springs_s'] * 1e3:.1f} ms "
+            f"({r['replay_springs_steps']} steps of {r['replay_springs_step_s'] * 1e6:.0f} us)")
+        for engine, by in r.get("batch", {}).items():
+            say(f"{'':26s} batch {engine:5s} " + "   ".join(
+                f"{w} worker(s) {b['grasps_per_s_per_core']:6.1f} grasps/s/core (chunks of {b['chunk_rows']:g}, "
+                f"round trip {b['overhead_per_chunk_s'] * 1e3:.2f} ms)" for w, b in by.items()))
+    doc = {"cases": results, "cli": cli_start()}
+    c = doc["cli"]
+    say(f"cli: graspkit analyze (seed) {c['start_s']:.3f} s as a process; importing numpy, mujoco, scipy.linalg and "
+        f"scipy.spatial takes {c['import_floor_s']:.3f} s (ratio {c['ratio']:.2f})")
+    if not args.no_sweep:
+        doc["sweep"] = sw = sweep(args.repeat)
+        for row in sw["rows"]:
+            say(f"sweep #q {row['q']:4d} ({row['contacts']} contacts, Phi_d {row['phi_d']}): graspkit "
+                f"{row['graspkit'] * 1e3:8.3f} ms (extraction {row['extraction'] * 1e3:.3f}, model+FGM "
+                f"{row['model_and_fgm'] * 1e3:.3f}, canonical {row['canonical'] * 1e3:.3f}, decompose "
+                f"{row['decompose'] * 1e3:.3f}), bare LU {row['lu'] * 1e3:.3f} ms")
+        say("growth exponents: " + ", ".join(f"{k} {v:.2f}" for k, v in sw["growth_exponents"].items()))
+    if not args.no_contacts:
+        doc["contacts"] = {}
+        for name, spec in CONTACTS.items():
+            doc["contacts"][name] = c = contacts_mode(spec)
+            say(f"{name:34s} contacts mode: {c['replay_s'] * 1e3:7.1f} ms per replay ({c['replay_steps']} steps of "
+                f"{c['time_step_s'] * 1e3:.2f} ms), validation {c['validation_s']:5.1f} s, "
+                + ("agrees" if c["agrees"] else "DISAGREES"))
+    doc["threads"] = threads = blas_threads()
     if args.json:
-        print(json.dumps({"cases": results, "contacts": contacts, "threads": threads}, indent=1))
+        print(json.dumps(doc, indent=1))
     else:
         print("threads: " + ", ".join(f"{t['library']} {t['num_threads']}" for t in threads)
               + " outside graspkit's calls; inside them one BLAS thread (graspkit._threads)")

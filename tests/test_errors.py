@@ -122,3 +122,27 @@ def test_empty_subspace_is_a_result():
     sub = dec["spurious_squeeze"]
     assert sub.dim == 0 and sub.basis.shape == (54, 0)
     assert all(b.shape[1] == 0 for b in sub.blocks().values())
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_structured_definiteness_checks_see_the_whole_spectrum(seed):
+    """The definiteness check reads diagonal and block-diagonal stiffnesses by their blocks: the
+    extreme eigenvalues equal those of the whole matrix, and a bad block is refused as a bad
+    whole matrix is."""
+    from graspkit.model.stiffness import _extreme_eigenvalues, as_stiffness, block_diagonal
+
+    rng = np.random.default_rng(seed)
+    sizes = [int(s) for s in rng.choice([1, 3, 4, 6], size=int(rng.integers(1, 6)))]
+    blocks = []
+    for s in sizes:
+        A = rng.normal(size=(s, s))
+        blocks.append(A @ A.T + rng.uniform(-0.5, 1.0) * np.eye(s))  # sometimes indefinite
+    for M in (block_diagonal(blocks), np.diag(rng.uniform(-0.2, 1.0, size=sum(sizes)))):
+        eig = np.linalg.eigvalsh(M)
+        low, high = _extreme_eigenvalues(M, sizes)
+        np.testing.assert_allclose([low, high], [eig[0], eig[-1]], rtol=1e-12, atol=1e-12 * abs(eig).max())
+        if eig[0] > 1e-9 * eig[-1]:
+            np.testing.assert_array_equal(as_stiffness(M, name="Kc", block_sizes=sizes), M)
+        elif eig[0] < -1e-9 * eig[-1]:
+            with pytest.raises(StiffnessError, match="Kc is negative"):
+                as_stiffness(M, name="Kc", block_sizes=sizes)

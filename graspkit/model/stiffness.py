@@ -53,18 +53,50 @@ def as_stiffness(value, *, name: str, block_sizes: Sequence[int], allow_zero: bo
     if n and np.max(np.abs(matrix - matrix.T)) > _SYMMETRY_RTOL * scale:
         raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
     if n and scale > 0.0:
-        eig = np.linalg.eigvalsh(0.5 * (matrix + matrix.T))
-        floor = -_DEFINITENESS_RTOL * eig[-1] if allow_zero else _DEFINITENESS_RTOL * max(eig[-1], 0.0)
-        if eig[0] < floor or (not allow_zero and eig[0] == floor):
-            kind = "negative" if eig[0] < 0 else "singular"
+        low, high = _extreme_eigenvalues(0.5 * (matrix + matrix.T), sizes)
+        floor = -_DEFINITENESS_RTOL * high if allow_zero else _DEFINITENESS_RTOL * max(high, 0.0)
+        if low < floor or (not allow_zero and low == floor):
+            kind = "negative" if low < 0 else "singular"
             raise StiffnessError(
-                f"{name} is {kind} (smallest eigenvalue {eig[0]:.3g}); a stiffness must be positive "
+                f"{name} is {kind} (smallest eigenvalue {low:.3g}); a stiffness must be positive "
                 + ("semidefinite (no spring has a negative stiffness)" if allow_zero
                    else "definite (every spring has a positive stiffness)")
             )
     matrix = np.ascontiguousarray(matrix, dtype=float)
     matrix.setflags(write=False)
     return matrix
+
+
+def _extreme_eigenvalues(M: np.ndarray, sizes: list[int]) -> tuple[float, float]:
+    """(smallest, largest) eigenvalue of the symmetric ``M``: from the diagonal when M is
+    diagonal, from the blocks (batched by size) when it is block diagonal by ``sizes``, else from
+    the whole matrix; the same spectrum each way, without an O(n^3) decomposition where the
+    structure allows."""
+    d = np.diagonal(M)
+    if np.count_nonzero(M) == np.count_nonzero(d):
+        return float(d.min()), float(d.max())
+    owner = np.repeat(np.arange(len(sizes)), sizes)
+    if len(sizes) > 1 and not np.any(M[owner[:, None] != owner[None, :]]):
+        starts = np.concatenate([[0], np.cumsum(sizes)])
+        low, high = np.inf, -np.inf
+        for size in set(sizes):
+            blocks = np.array([M[a : a + size, a : a + size] for a, s in zip(starts[:-1], sizes) if s == size])
+            eig = np.linalg.eigvalsh(blocks)
+            low, high = min(low, float(eig[:, 0].min())), max(high, float(eig[:, -1].max()))
+        return low, high
+    eig = np.linalg.eigvalsh(M)
+    return float(eig[0]), float(eig[-1])
+
+
+def block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
+    """The block-diagonal matrix of square or rectangular ``blocks``."""
+    shapes = np.array([np.shape(b) for b in blocks], dtype=int).reshape(-1, 2)
+    out = np.zeros(tuple(shapes.sum(axis=0)))
+    r = c = 0
+    for b, (h, w) in zip(blocks, shapes):
+        out[r : r + h, c : c + w] = b
+        r, c = r + h, c + w
+    return out
 
 
 def _to_matrix(value, *, name: str, sizes: list[int], forms: str) -> np.ndarray:
@@ -101,7 +133,7 @@ def _block_diag(blocks, *, name: str, sizes: list[int]) -> np.ndarray:
         if block.shape != (size, size):
             raise StiffnessError(f"{name} block {i} has shape {block.shape}; expected ({size}, {size})")
         arrays.append(block)
-    return scipy.linalg.block_diag(*arrays)
+    return block_diagonal(arrays)
 
 
 def sticking(Kc: np.ndarray, normals: Sequence[np.ndarray], block_sizes: Sequence[int], moments: Sequence[np.ndarray],
@@ -126,7 +158,7 @@ def sticking(Kc: np.ndarray, normals: Sequence[np.ndarray], block_sizes: Sequenc
         P = np.outer(n, n)
         scale = np.where(np.asarray(moment, bool), length, 1.0)
         blocks.append(ki * P + rigid * np.outer(scale, scale) * (np.eye(size) - P))
-    out = scipy.linalg.block_diag(*blocks) if blocks else np.zeros((0, 0))
+    out = block_diagonal(blocks)
     return out, k
 
 

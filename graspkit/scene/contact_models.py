@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .vectors import cross
+
 __all__ = ["CONTACT_MODELS", "PLANAR_MODELS", "FRAMES", "ContactInfo", "selection", "contact_frame"]
 
 #: rows of the 6-D frame wrench that each model keeps
@@ -54,12 +56,12 @@ def contact_frame(normal, tangent, *, frames: str, planar: bool) -> np.ndarray:
         n = np.array([n[0], n[1], 0.0])
         n /= np.linalg.norm(n)
         z = np.array([0.0, 0.0, 1.0])
-        return np.column_stack([n, np.cross(z, n), z])
+        return np.column_stack([n, cross(z, n), z])
     n = n / np.linalg.norm(n)
     t1 = np.asarray(tangent, dtype=float)
     t1 = t1 - (t1 @ n) * n
     t1 /= np.linalg.norm(t1)
-    return np.column_stack([n, t1, np.cross(n, t1)])
+    return np.column_stack([n, t1, cross(n, t1)])
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from .vectors import cross, skew
+
 __all__ = ["Tree", "force_derivative", "generalized_force"]
 
 
@@ -66,21 +68,6 @@ class Tree:
         """(len(bodies), nv) float: 1 where the dof moves the body (a wrench on it loads the dof)."""
         return self.moves[np.asarray(bodies, dtype=int)].astype(float)
 
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (3), broadcast: for small arrays, cheaper than ``np.cross``."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) matrices [v]x with [v]x w = v x w."""
-    out = np.zeros(v.shape + (3,))
-    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    return out
 
 
 def generalized_force(tree: Tree, data: mujoco.MjData, below: np.ndarray, points, F, M) -> np.ndarray:

@@ -13,6 +13,7 @@ from ..errors import SceneError
 from .mjcf import mj_name as _name
 from .mjcf import subtree as _subtree
 from .refine import refine
+from .vectors import cross
 
 __all__ = ["DetectedContact", "detect_contacts", "normal_stiffness", "pair_wrench"]
 
@@ -69,7 +70,7 @@ def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom
         sign = 1.0 if con.geom2 == object_geom else -1.0
         Fk = sign * axes.T @ f6[:3]
         F += Fk
-        M += sign * axes.T @ f6[3:] + np.cross(np.array(con.pos) - point, Fk)
+        M += sign * axes.T @ f6[3:] + cross(np.array(con.pos) - point, Fk)
     return F, M
 
 
