@@ -27,8 +27,8 @@ installed, the Shadow hand):
   against the import of the libraries it needs (import_floor_s: numpy, mujoco, scipy.linalg and
   scipy.spatial in a bare interpreter);
 - sweep: random spatial hands of #q = 10 .. 200 joints (5 per finger, 2 contacts per finger):
-  each stage's time and a bare LU of Phi_d of the same size, with fitted growth exponents
-  (log time against log #q);
+  each stage's time and a bare LU of Phi_d of the same size, with growth exponents fitted to
+  log time against log #q over #q >= 50 (below it fixed per-call costs hide the growth);
 - contacts: contacts mode on the rolling seed grasps (MuJoCo's own contacts): per replay of every
   unit input at amplitude 1e-3 (settled to 1e-6 of the response, the baseline run excluded), its
   steps, and the whole default validation (every unit input at three amplitudes, with baseline);
@@ -113,29 +113,29 @@ def floor(kin: Kinematics, contacts, model: GraspModel, repeat: int) -> float:
 
 
 def stages(kin: Kinematics, contacts, fc, model: GraspModel, repeat: int, **conventions) -> dict:
-    """graspkit's warm analysis of a grasp: per stage and whole (minimum over ``repeat`` runs)."""
+    """graspkit's warm analysis of a grasp, each run on fresh objects (nothing cached between
+    runs): the whole and each stage inside it, minimum over ``repeat`` runs."""
     params = {k: v for k, v in model.parameters().items() if k not in ("G", "J", "Qj", "Uj", "Ug")}
-
-    def extraction():
-        return extract(kin, contacts, fc, **conventions)
-
-    def grasp_model(ex):
-        return GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, **params, contact_sizes=model.contact_sizes,
-                          actuation=model.actuation)
-
-    def whole():
-        fgm = assemble_fgm(grasp_model(extraction()))
-        decompose(fgm, canonical=canonical_form(fgm))
-
-    ex = extraction()
-    fgm = assemble_fgm(grasp_model(ex))
-    cf = canonical_form(fgm)
+    names = ("extraction", "model_and_fgm", "canonical", "decompose")
+    whole, parts = [], {k: [] for k in names}
+    with one_blas_thread():
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            ex = extract(kin, contacts, fc, **conventions)
+            t1 = time.perf_counter()
+            fgm = assemble_fgm(GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, **params,
+                                          contact_sizes=model.contact_sizes, actuation=model.actuation))
+            t2 = time.perf_counter()
+            cf = canonical_form(fgm)
+            t3 = time.perf_counter()
+            decompose(fgm, canonical=cf)
+            t4 = time.perf_counter()
+            whole.append(t4 - t0)
+            for k, dt in zip(names, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+                parts[k].append(dt)
     return {
-        "graspkit_s": best(whole, repeat),
-        "stages_s": {"extraction": best(extraction, repeat),
-                     "model_and_fgm": best(lambda: assemble_fgm(grasp_model(ex)), repeat),
-                     "canonical": best(lambda: canonical_form(fgm), repeat),
-                     "decompose": best(lambda: decompose(fgm, canonical=cf), repeat)},
+        "graspkit_s": min(whole),
+        "stages_s": {k: min(v) for k, v in parts.items()},
         "differences_s": best(lambda: extract(kin, contacts, fc, method="differences", **conventions),
                               max(1, repeat // 4)),
     }
@@ -208,8 +208,9 @@ def sweep(repeat: int) -> dict:
         t = stages(kin, contacts, fc, model, max(3, repeat // 4))
         rows.append({"q": nq, "contacts": len(contacts), "phi_d": A.shape[0], **t["stages_s"], "graspkit": t["graspkit_s"],
                      "lu": best(lambda: scipy.linalg.lu_factor(A, check_finite=False), repeat)})
-    q = np.log([r["q"] for r in rows])
-    exponents = {k: float(np.polyfit(q, np.log([r[k] for r in rows]), 1)[0])
+    large = [r for r in rows if r["q"] >= 50]  # past the fixed per-call costs: the growth that stays
+    q = np.log([r["q"] for r in large])
+    exponents = {k: float(np.polyfit(q, np.log([r[k] for r in large]), 1)[0])
                  for k in ("extraction", "model_and_fgm", "canonical", "decompose", "graspkit", "lu")}
     return {"rows": rows, "growth_exponents": exponents}
 
