@@ -92,3 +92,46 @@ def test_the_rolling_model_refuses_analytic_terms(tmp_path):
     spec.write_text(text.replace('mjcf = "', f'mjcf = "{MODELS}/') + '\n[extraction]\nmethod = "simplex"\n')
     with pytest.raises(SpecError, match=r"extraction\.method is 'simplex'; expected one of 'analytic', 'differences'"):
         load_grasp(spec, progress=lambda s: None)
+
+
+def test_generalized_forces_at_once_equal_mj_applyFT():
+    """Spring mode adds every contact wrench's generalized force in one pass from the dof axes
+    (derivatives.generalized_force); MuJoCo's mj_applyFT, one wrench at a time, is the reference."""
+    from graspkit.scene.derivatives import Tree, generalized_force
+
+    m = mujoco.MjModel.from_xml_string(TREE)
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(3)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_integratePos(m, d.qpos, rng.normal(size=m.nv), 1.0)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    bodies = np.array([m.body(b).id for b in ("l1", "l2", "object", "palm", "l2")])
+    points, F, M = rng.normal(size=(3, bodies.size, 3))
+    expected = np.zeros(m.nv)
+    for b, p, f, t in zip(bodies, points, F, M):
+        mujoco.mj_applyFT(m, d, f, t, p, int(b), expected)
+    tree = Tree(m)
+    np.testing.assert_allclose(generalized_force(tree, d, tree.below(bodies), points, F, M), expected, atol=1e-13)
+
+
+def test_rotation_vectors_at_once_equal_mujocos():
+    from graspkit.sim.forces import rotvec, rotvecs
+
+    rng = np.random.default_rng(4)
+    axes = rng.normal(size=(40, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.concatenate([[0.0, 1e-12, 1e-9, 1e-6, 1e-3, 0.5, 2.0, 3.0, np.pi - 1e-6, np.pi], rng.uniform(0, np.pi, 30)])
+    R = np.zeros((40, 3, 3))
+    for i, (a, t) in enumerate(zip(axes, angles)):
+        q = np.concatenate([[np.cos(t / 2)], np.sin(t / 2) * a])
+        mujoco.mju_quat2Mat(R[i].reshape(9), q)
+    expected = np.array([rotvec(r) for r in R])
+    got = rotvecs(R)
+    # a half turn has two rotation vectors (+-pi a): compare rotations there
+    for i in range(40):
+        if angles[i] > np.pi - 1e-3:
+            assert abs(np.linalg.norm(got[i]) - angles[i]) < 1e-9
+            assert abs(abs(got[i] @ axes[i]) - angles[i]) < 1e-9
+        else:
+            np.testing.assert_allclose(got[i], expected[i], atol=1e-12)

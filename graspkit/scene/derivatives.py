@@ -69,7 +69,6 @@ class Tree:
         return self.moves[np.asarray(bodies, dtype=int)].astype(float)
 
 
-
 def generalized_force(tree: Tree, data: mujoco.MjData, below: np.ndarray, points, F, M) -> np.ndarray:
     """(nv,) tau_j = cdof_j . sum_i W_i of the world wrenches (F_i, M_i) at ``points`` on bodies
     with ``below = tree.below(bodies)``: what ``mj_applyFT`` adds for each, for all at once.

@@ -15,7 +15,9 @@ Then, at constant fc (components constant in the object-attached frames),
 
     Q_j = d(J^T fc)/dq,   U_j = d(J^T fc)/du,   U_g = d(G fc)/du
 
-by central differences over (q, u): each hand or chain dof is moved by +-h with
+in closed form by default (``method="analytic"``: :mod:`graspkit.scene.derivatives`, from the
+reference's dof axes and point Jacobians), or by central differences over (q, u)
+(``method="differences"``): each hand or chain dof is moved by +-h with
 ``mj_integratePos``, and only ``mj_kinematics`` + ``mj_comPos`` are evaluated (contacts are never
 re-detected). Inside the differences only J^T fc and G fc are needed: they are the generalized
 forces of fc applied at the material points, sum_i jac_i^T [F_i; M_i], computed for all contacts
@@ -44,7 +46,7 @@ from .derivatives import Tree, force_derivative
 from .rolling import RollingContacts
 from .spec import EXTRACTION_METHODS
 
-__all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "jacobians", "extract",
+__all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "selections", "jacobians", "extract",
            "EXTRACTION_METHODS"]
 
 
@@ -131,6 +133,16 @@ def material_contacts(model, data, contacts, frames, models) -> list[MaterialCon
     return out
 
 
+def selections(contacts: list[MaterialContact]) -> np.ndarray:
+    """(c, 6 n): every contact's component selection B_i, block diagonal (fc = B [F_1; M_1; ...])."""
+    B = np.zeros((sum(c.size for c in contacts), 6 * len(contacts)))
+    start = 0
+    for i, c in enumerate(contacts):
+        B[start : start + c.size, 6 * i : 6 * i + 6] = c.B
+        start += c.size
+    return B
+
+
 def jacobians(kin: Kinematics, contacts: list[MaterialContact], *, point: str = "material"):
     """(J, G^T) at the current configuration of ``kin``: shapes (c, #q) and (c, #u)."""
     d = kin.data
@@ -171,11 +183,7 @@ class _Batch:
         f6 = np.array(f6).reshape(n, 2, 3).transpose(0, 2, 1)  # (n, 3, 2): force, moment in frame axes
         self.f6 = f6
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
-        self.B = np.zeros((int(fc.size), 6 * n))  # the contact models' selections, block diagonal
-        start = 0
-        for i, c in enumerate(contacts):
-            self.B[start : start + c.size, 6 * i : 6 * i + 6] = c.B
-            start += c.size
+        self.B = selections(contacts)
         self.single = bool(np.all(self.obj == self.obj[0]))
         self.single_body = int(self.obj[0])
         self._bodies = np.concatenate([self.hand, self.obj])  # hand points, then object points

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..scene.derivatives import Tree, generalized_force
+from ..scene.extraction import selections
 
 __all__ = ["SpringForces", "rotvec", "rotvecs", "refuse_rolling"]
 
@@ -76,11 +77,7 @@ class SpringForces:
         self._frames = np.array([c.frame for c in cs]).reshape(n, 3, 3)
         self._hand_ref_T = np.array([self.R_ref[b].T for b in self._hand]).reshape(n, 3, 3)
         self._obj_ref_T = np.array([self.R_ref[b].T for b in self._obj]).reshape(n, 3, 3)
-        self._B = np.zeros((sum(self.sizes), 6 * n))  # block diagonal: the kept components
-        start = 0
-        for i, c in enumerate(cs):
-            self._B[start : start + c.size, 6 * i : 6 * i + 6] = c.B
-            start += c.size
+        self._B = selections(cs)  # block diagonal: the components each contact keeps
         self._tree = Tree(model)
         self._below = self._tree.below(np.concatenate([self._obj, self._hand]))  # object points, then hand
 
