@@ -283,10 +283,12 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes_them(tmp_path):
 
 
 def test_bench_script_json():
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "--json", "--repeat", "2", "--batch", "4"],
-                          capture_output=True, text=True, timeout=600)
+    # contacts mode's figures come from the same replays test_contacts_mode runs (minutes): not here
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "--json", "--repeat", "2", "--batch", "4",
+                           "--no-contacts"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    cases = json.loads(proc.stdout)["cases"]
+    doc = json.loads(proc.stdout)
+    cases = doc["cases"]
     assert {"seed_power_grasp_synergy", "tripod_hand"} <= set(cases)
     import importlib.util
 
@@ -294,4 +296,12 @@ def test_bench_script_json():
         assert any("shadow" in name for name in cases)
     for case in cases.values():
         assert case["floor_s"] > 0 and case["graspkit_s"] > 0 and case["ratio"] == case["graspkit_s"] / case["floor_s"]
-        assert case["grasps_per_s"] > 0
+        assert set(case["stages_s"]) == {"extraction", "model_and_fgm", "canonical", "decompose"}
+        assert sum(case["stages_s"].values()) <= case["graspkit_s"] * (1 + 1e-9)  # minima of the same runs
+        assert case["grasps_per_s_per_core"] > 0 and case["differences_s"] > 0
+        assert case["replay_statics_s"] > 0 and case["replay_springs_s"] > 0 and case["replay_springs_steps"] > 0
+    assert doc["cli"]["start_s"] > 0 and doc["cli"]["import_floor_s"] > 0
+    sweep = doc["sweep"]
+    assert [r["q"] for r in sweep["rows"]] == [10, 20, 50, 100, 200]
+    assert set(sweep["growth_exponents"]) == {"extraction", "model_and_fgm", "canonical", "decompose", "graspkit", "lu"}
+    assert doc["threads"] and "contacts" not in doc
