@@ -69,12 +69,17 @@ class Tree:
         return self.moves[np.asarray(bodies, dtype=int)].astype(float)
 
 
+def _subtree_wrenches(below, points, F, M, centres) -> tuple[np.ndarray, np.ndarray]:
+    """S_j = sum of the wrenches below dof j, about its tree's centre ``centres[j]``: (moment, force)."""
+    S_lin = below.T @ F
+    return below.T @ (M + cross(points, F)) - cross(centres, S_lin), S_lin
+
+
 def generalized_force(tree: Tree, data: mujoco.MjData, below: np.ndarray, points, F, M) -> np.ndarray:
     """(nv,) tau_j = cdof_j . sum_i W_i of the world wrenches (F_i, M_i) at ``points`` on bodies
     with ``below = tree.below(bodies)``: what ``mj_applyFT`` adds for each, for all at once.
     ``data`` needs ``mj_comPos`` at the current configuration."""
-    S_lin = below.T @ F
-    S_ang = below.T @ (M + cross(points, F)) - cross(data.subtree_com[tree.root], S_lin)
+    S_ang, S_lin = _subtree_wrenches(below, points, F, M, data.subtree_com[tree.root])
     cdof = data.cdof
     return np.einsum("jd,jd->j", cdof[:, :3], S_ang) + np.einsum("jd,jd->j", cdof[:, 3:], S_lin)
 
@@ -89,10 +94,8 @@ def force_derivative(tree: Tree, data: mujoco.MjData, bodies, points, F, M, jac,
     rows, cols = np.asarray(rows), np.asarray(cols)
     n, r, c = len(bodies), rows.size, cols.size
     cdof = data.cdof
-    below = tree.moves[bodies][:, rows].astype(float)  # (n, r): contact i is below dof j
-    centres = data.subtree_com[tree.root[rows]]  # (r, 3)
-    S_lin = below.T @ F  # (r, 3): the wrench below dof j about its tree's centre
-    S_ang = below.T @ (M + cross(points, F)) - cross(centres, S_lin)
+    below = tree.below(bodies)[:, rows]  # (n, r): contact i is below dof j
+    S_ang, S_lin = _subtree_wrenches(below, points, F, M, data.subtree_com[tree.root[rows]])
     w, v = cdof[rows, :3], cdof[rows, 3:]
     # (cdof_k x cdof_j) . S_j = cdof_k . (cdof_j x* S_j), with x* the spatial force cross product
     V = np.concatenate([cross(w, S_ang) + cross(v, S_lin), cross(w, S_lin)], axis=1)

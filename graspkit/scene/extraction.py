@@ -41,12 +41,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ..errors import InputError
 from .contact_models import selection
 from .derivatives import Tree, force_derivative
 from .rolling import RollingContacts
 from .spec import EXTRACTION_METHODS
 
-__all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "selections", "jacobians", "extract",
+__all__ = ["MaterialContact", "Kinematics", "Extraction", "material_contacts", "selections", "extract",
            "EXTRACTION_METHODS"]
 
 
@@ -143,28 +144,6 @@ def selections(contacts: list[MaterialContact]) -> np.ndarray:
     return B
 
 
-def jacobians(kin: Kinematics, contacts: list[MaterialContact], *, point: str = "material"):
-    """(J, G^T) at the current configuration of ``kin``: shapes (c, #q) and (c, #u)."""
-    d = kin.data
-    J_rows, Gt_rows = [], []
-    for c in contacts:
-        Ro = d.xmat[c.object_body].reshape(3, 3)
-        Ro_ref = kin.R_object_ref[c.object_body]
-        Rc = Ro @ Ro_ref.T @ c.frame
-        p_obj = d.xpos[c.object_body] + Ro @ c.r_object
-        if point == "material":
-            p_hand = d.xpos[c.hand_body] + d.xmat[c.hand_body].reshape(3, 3) @ c.r_hand
-        else:
-            p_hand = p_obj
-        rot = np.zeros((6, 6))
-        rot[:3, :3] = rot[3:, 3:] = Rc.T
-        Jh = kin.jac(p_hand, c.hand_body)[:, kin.hand_dofs]
-        Jo = kin.jac(p_obj, c.object_body)[:, kin.object_dofs]
-        J_rows.append(c.B @ rot @ Jh)
-        Gt_rows.append(c.B @ rot @ Jo)
-    return np.vstack(J_rows), np.vstack(Gt_rows)
-
-
 class _Batch:
     """Per-contact arrays of a contact set, for the generalized forces of a constant fc."""
 
@@ -195,6 +174,17 @@ class _Batch:
         self._calls_o = [(self.jac_o[i, :3], self.jac_o[i, 3:], int(self.obj[i])) for i in range(n)]
         self._jh = self.jac_h.reshape(n * 6, nv)
         self._jo = self.jac_o.reshape(n * 6, nv)
+
+    def jacobian_rows(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """(J, G^T) at the reference from the point Jacobians of the last :meth:`_forces`:
+        B_i [R_c^T jacp; R_c^T jacr] of every contact, stacked; shapes (c, #q) and (c, #u)."""
+        n, nv = self.hand.size, kin.model.nv
+        axes = self.frames.transpose(0, 2, 1)  # R_c^T at the reference
+
+        def rows(jac):
+            return self.B @ np.concatenate([axes @ jac[:, :3], axes @ jac[:, 3:]], axis=1).reshape(6 * n, nv)
+
+        return rows(self.jac_h)[:, kin.hand_dofs], rows(self.jac_o)[:, kin.object_dofs]
 
     def generalized(self, kin: Kinematics, point: str) -> tuple[np.ndarray, np.ndarray]:
         """(J^T fc, G fc) at the current configuration of ``kin``."""
@@ -269,7 +259,7 @@ def extract(
     module doc); with ``rolling`` the preload terms are those of the rolling-contact model
     (contacts re-detected at every step, :mod:`graspkit.scene.rolling`), by differences only."""
     if method not in EXTRACTION_METHODS:
-        raise ValueError(f"method is {method!r}; expected one of {', '.join(EXTRACTION_METHODS)}")
+        raise InputError(f"method is {method!r}; expected one of {', '.join(EXTRACTION_METHODS)}")
     if method == "analytic" and rolling is None:
         return _analytic(kin, contacts, fc, point=point, wrench=wrench)
     m = kin.model
@@ -281,9 +271,9 @@ def extract(
     steps = np.where(m.jnt_type[jnt] == mujoco.mjtJoint.mjJNT_SLIDE, step * extent, step)
     kin.move()
     kin.R_object_ref = {c.object_body: kin.data.xmat[c.object_body].reshape(3, 3).copy() for c in contacts}
-    J, Gt = jacobians(kin, contacts, point=point)
-
     batch = _Batch(kin, contacts, fc)
+    batch.generalized(kin, point)  # the point Jacobians at the reference
+    J, Gt = batch.jacobian_rows(kin)
     magnitude = [0.0]  # the largest generalized force differenced: the rounding floor of the estimate
 
     def terms(scale: float):
@@ -337,7 +327,7 @@ def _analytic(kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray, 
     """The material-point terms in closed form (:mod:`graspkit.scene.derivatives`), with a
     rounding bound in place of the differences' error estimate."""
     d = kin.data
-    nq, nv = kin.hand_dofs.size, kin.model.nv
+    nq = kin.hand_dofs.size
     kin.move()
     kin.R_object_ref = {c.object_body: d.xmat[c.object_body].reshape(3, 3).copy() for c in contacts}
     batch = _Batch(kin, contacts, fc)
@@ -351,12 +341,7 @@ def _analytic(kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray, 
     F, M = world[:, :, 0], world[:, :, 1]
     phi = kin._dofs
     jh, jo = batch.jac_h, batch.jac_o
-    axes = batch.frames.transpose(0, 2, 1)  # R_c^T at the reference
-
-    def rows(jac):  # B_i [R_c^T jacp; R_c^T jacr] of every contact, stacked
-        return batch.B @ np.concatenate([axes @ jac[:, :3], axes @ jac[:, 3:]], axis=1).reshape(6 * n, nv)
-
-    J, Gt = rows(jh)[:, kin.hand_dofs], rows(jo)[:, kin.object_dofs]
+    J, Gt = batch.jacobian_rows(kin)
     Omega = jo[:, 3:][:, :, phi]  # the object turns the wrenches
     moving = jh if point == "material" else jo  # the hand point moves with the hand, or with the object
     Dh = force_derivative(kin.tree, d, batch.hand, p_hand, F, M, jh, moving[:, :3][:, :, phi], Omega, kin.hand_dofs, phi)

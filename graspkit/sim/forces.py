@@ -87,7 +87,7 @@ class SpringForces:
         Ro = d.xmat[c.object_body].reshape(3, 3)
         return Ro @ self.R_ref[c.object_body].T @ c.frame, d.xpos[c.object_body] + Ro @ c.r_object
 
-    def _now(self) -> tuple[np.ndarray, ...]:
+    def now(self) -> tuple[np.ndarray, ...]:
         """(R_c, p_o, p_h, R_h, dR_o) of every contact at the current kinematics."""
         d, n = self.data, len(self.contacts)
         Rh, Ro = d.xmat[self._hand].reshape(n, 3, 3), d.xmat[self._obj].reshape(n, 3, 3)
@@ -99,8 +99,8 @@ class SpringForces:
     def displacement(self, now=None) -> np.ndarray:
         """p (c,): each contact's hand material frame relative to the object's, in the contact
         frame (translation R_c^T (p_h - p_o), then the rotation vector of the relative rotation),
-        the components its model keeps; zero at the reference. ``now``: :meth:`_now`'s, if done."""
-        Rc, p_o, p_h, Rh, dRo = self._now() if now is None else now
+        the components its model keeps; zero at the reference. ``now``: :meth:`now`'s, if done."""
+        Rc, p_o, p_h, Rh, dRo = self.now() if now is None else now
         rel = rotvecs(Rh @ self._hand_ref_T @ dRo.transpose(0, 2, 1))
         RcT = Rc.transpose(0, 2, 1)
         local = np.concatenate([RcT @ (p_h - p_o)[..., None], RcT @ rel[..., None]], axis=1)  # (n, 6, 1)
@@ -111,7 +111,7 @@ class SpringForces:
         the object at its material points, -fc on the hand links at theirs (at the object's for
         ``conventions.jacobian = "coincident"``). On the hand dofs this adds -J(q, u)^T fc, on
         the object chain G(u) fc. Needs ``mj_comPos`` at the current configuration."""
-        Rc, p_o, p_h, _, _ = self._now() if now is None else now
+        Rc, p_o, p_h, _, _ = self.now() if now is None else now
         w6 = (self._B.T @ fc).reshape(-1, 2, 3)  # force, moment in the frame axes
         F, M = (Rc @ w6[:, 0, :, None])[..., 0], (Rc @ w6[:, 1, :, None])[..., 0]
         points = np.concatenate([p_o, p_h if self.point == "material" else p_o])
@@ -121,7 +121,7 @@ class SpringForces:
     def springs(self, qfrc: np.ndarray) -> np.ndarray:
         """fc = fc0 + K_c p between the material points (shape (c,)); their forces on the object
         and the hand links are added to ``qfrc`` (nv,)."""
-        now = self._now()
+        now = self.now()
         fc = self.fc0 + self.Kc @ self.displacement(now)
         self.apply(fc, qfrc, now)
         return fc

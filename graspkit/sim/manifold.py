@@ -130,11 +130,12 @@ class Manifold:
         self.place(v["q"], v["u"])
         fc = self.fc0 + v["fc"]
         qfrc = np.zeros(self.model.nv)
-        self.forces.apply(fc, qfrc)
+        now = self.forces.now()  # the contacts' kinematics, for both the forces and the spring law
+        self.forces.apply(fc, qfrc, now)
         w = self.w0 + v["w"]
         obj = w + (self.G0 @ fc if self.object_frame else qfrc[self.object_dofs])
         hand = self.tau0 + v["tau"] + qfrc[self.hand_dofs]
-        contact = v["fc"] - self.forces.Kc @ self.forces.displacement()
+        contact = v["fc"] - self.forces.Kc @ self.forces.displacement(now)
         act = self._A @ dphi
         if self.synergy is not None:
             act += self._remainder(v)
