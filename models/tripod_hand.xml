@@ -3,6 +3,9 @@
   Fingers at 120 degrees hang from a palm above the sphere and curl onto it; every joint is a
   hinge with a position servo (kp = 2 N m/rad, graspkit's default K_q); the fingertip pads are
   soft-finger contacts (condim 4) with solref = (-stiffness, -damping), graspkit's default K_c.
+  The pads are the distal links' only colliders (their capsules have contype = conaffinity = 0):
+  one contact per fingertip. A distal capsule that also touched the ball would weld its link to
+  it in MuJoCo's sticking friction, and the grasp's friction forces would be indeterminate.
   The reference is reached by closing the servos and letting the grasp settle under gravity.
 -->
 <mujoco model="tripod_hand">
@@ -30,7 +33,7 @@
         <geom name="f0g2" fromto="0 0 0 0 0 -0.03"/>
         <body name="f0l3" pos="0 0 -0.03">
           <joint name="f0j3" axis="-1.000000 0.000000 0.000000" range="-0.3 1.5"/>
-          <geom name="f0g3" fromto="0 0 0 0 0 -0.022"/>
+          <geom name="f0g3" fromto="0 0 0 0 0 -0.022" contype="0" conaffinity="0"/>
           <geom name="f0tip" class="pad" pos="0 0 -0.026"/>
         </body>
       </body>
@@ -43,7 +46,7 @@
         <geom name="f1g2" fromto="0 0 0 0 0 -0.03"/>
         <body name="f1l3" pos="0 0 -0.03">
           <joint name="f1j3" axis="0.500000 -0.866025 0.000000" range="-0.3 1.5"/>
-          <geom name="f1g3" fromto="0 0 0 0 0 -0.022"/>
+          <geom name="f1g3" fromto="0 0 0 0 0 -0.022" contype="0" conaffinity="0"/>
           <geom name="f1tip" class="pad" pos="0 0 -0.026"/>
         </body>
       </body>
@@ -56,7 +59,7 @@
         <geom name="f2g2" fromto="0 0 0 0 0 -0.03"/>
         <body name="f2l3" pos="0 0 -0.03">
           <joint name="f2j3" axis="0.500000 0.866025 0.000000" range="-0.3 1.5"/>
-          <geom name="f2g3" fromto="0 0 0 0 0 -0.022"/>
+          <geom name="f2g3" fromto="0 0 0 0 0 -0.022" contype="0" conaffinity="0"/>
           <geom name="f2tip" class="pad" pos="0 0 -0.026"/>
         </body>
       </body>

@@ -47,3 +47,27 @@ def test_the_material_point_model_is_told_how_far_it_is_from_mujocos_mechanics(c
     # ... by what the two models differ, which the report says
     assert "(rolling model:" in out
     assert "model difference: the replay's errors are the models' difference (the linearization is right" in out
+
+
+def test_the_rolling_tripod_agrees_on_what_sticking_determines():
+    """Three planar fingers on a ball: friction alone locks the ball's spin about the vertical and
+    one more direction, where the model's displacements are its sticking springs' and MuJoCo's are
+    creep. Contacts mode compares the motions sticking allows (and the friction forces that load
+    the grasp), reports the rest beside, and waits only for the compared part to settle."""
+    grasp = load_grasp(MODELS / "tripod_hand_rolling.toml", progress=lambda s: None)
+    replay = ContactReplay(grasp)
+    assert (replay.determinate.indeterminate, replay.determinate.locked) == (0, 2)
+    v = validate(grasp, mode="contacts", replay=replay)
+    assert v.all_settled and not v.disagreements()
+    for case in v.cases:
+        assert case.undetermined and case.undetermined[-1]["u"][1] > 0  # MuJoCo's creep, shown not compared
+        for var in ("fc", "u"):
+            errs, order = case.relative_error[var], case.order[var]
+            if errs is not None and order is not None:  # None: every error is within the replay's resolution
+                assert order >= 1.25, (case.label, var, order)
+    # the squeeze along the synergies and the vertical load agree to second order
+    cases = {c.label: c for c in v.cases}
+    for label in ("dsigma_r[0]", "dsigma_r[1]", "dw[3]", "dw[4]"):
+        assert cases[label].relative_error["fc"][-1] <= 1e-2 and cases[label].order["fc"] >= 1.8, label
+    assert "baseline's own after its window" in replay.settings()
+    assert any(n.startswith("replay resolution") for n in v.notes)

@@ -190,11 +190,12 @@ def _hues(path):
     return red, orange
 
 
-@pytest.mark.parametrize(("name", "least"), [("seed_power_grasp.toml", (500, 2000)), ("tripod_hand.toml", (10, 100)),
+@pytest.mark.parametrize(("name", "least"), [("seed_power_grasp.toml", (500, 2000)), ("tripod_hand.toml", (3, 100)),
                                              ("shadow_hand_grasp.toml", (500, 1000))])
 def test_render_shows_every_frame_and_preload_arrow(tmp_path, name, least):
     """Frames and arrows are drawn from the contacts outward through see-through geometry (they
-    used to point into the object and vanish: 0 red pixels on the tripod and the Shadow hand)."""
+    used to point into the object and vanish: 0 red pixels on the tripod and the Shadow hand).
+    The tripod's three normals run along its fingertip pads, which hide most of their red."""
     from test_models import needs
 
     needs(ROOT / "models" / name)

@@ -233,15 +233,31 @@ def test_a_mesh_pair_is_refused(tmp_path):
         load_grasp(spec)
 
 
-def test_an_over_constrained_sticking_grasp_is_said_to_be_one():
-    """The tripod's distal links touch the ball twice each: with friction and torsion sticking,
-    friction forces are indeterminate and friction alone locks the ball in most directions, which
-    the analysis says rather than presenting the sticking springs' numbers as MuJoCo's."""
+def _welded_tripod(folder):
+    """The tripod with its distal capsules colliding too, in soft-finger contacts: each distal
+    link touches the ball twice."""
+    from pathlib import Path
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    xml = (models / "tripod_hand.xml").read_text()
+    assert xml.count(' contype="0" conaffinity="0"/>') == 3
+    (folder / "tripod_hand.xml").write_text(xml.replace(' contype="0" conaffinity="0"/>', "/>"))
+    spec = (models / "tripod_hand_rolling.toml").read_text().replace('model = "hard_finger"', 'model = "soft_finger"').replace(
+        "[stiffness]\n", "[stiffness]\nkc_torsion = 0.002\n")
+    (folder / "welded.toml").write_text(spec)
+    return folder / "welded.toml"
+
+
+def test_an_over_constrained_sticking_grasp_is_said_to_be_one(tmp_path):
+    """When each distal link touches the ball twice (capsule and pad), with friction and torsion
+    sticking, friction forces are indeterminate and friction alone locks the ball in most
+    directions, which the analysis says rather than presenting the sticking springs' numbers as
+    MuJoCo's."""
     from pathlib import Path
 
     from graspkit.scene.grasp import load_grasp
 
-    grasp = load_grasp(Path(__file__).resolve().parents[1] / "models" / "tripod_hand_rolling.toml", progress=lambda s: None)
+    grasp = load_grasp(_welded_tripod(tmp_path), progress=lambda s: None)
     import re
 
     notes = " ".join(grasp.notes)
@@ -253,8 +269,10 @@ def test_an_over_constrained_sticking_grasp_is_said_to_be_one():
     assert 1 <= locked <= 6
     from graspkit.sim.contacts import ContactReplay
 
-    replay_notes = " ".join(ContactReplay(grasp).notes)  # and contacts mode repeats it beside its errors
+    replay = ContactReplay(grasp)
+    replay_notes = " ".join(replay.notes)  # and contacts mode repeats it beside its errors
     assert "statically indeterminate" in replay_notes and f"locks {locked} of the object's 6 directions" in replay_notes
+    assert (replay.determinate.indeterminate, replay.determinate.locked) == (free, locked)
     seed = load_grasp(Path(__file__).resolve().parents[1] / "models" / "seed_power_grasp_synergy_rolling.toml")
     assert not any("sticking directions have rank" in n or "locks" in n for n in seed.notes)
 

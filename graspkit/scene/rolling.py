@@ -206,13 +206,13 @@ def _constraint_notes(A: np.ndarray, nu: int) -> list[str]:
     if rank < rows:
         out.append(f"contacts: the {rows} sticking directions have rank {rank}: {rows - rank} combination(s) of the friction "
                    "forces are statically indeterminate; the model resolves them by its equal sticking springs, MuJoCo "
-                   "by its solver, so those parts of dfc are not MuJoCo's (contacts mode will not agree on them)")
+                   "by its solver, so those parts of dfc are not MuJoCo's (contacts mode compares the others)")
     free = Vt[rank:].T  # the motions the sticking directions leave
     movable = int(np.linalg.matrix_rank(free[n - nu:], tol=DEPENDENT)) if free.size else 0
     if movable < nu:
         out.append(f"contacts: sticking friction alone locks {nu - movable} of the object's {nu} directions (the motions it "
                    f"leaves move the object in {movable}): there its displacements are those of the sticking springs, "
-                   "not MuJoCo's")
+                   "not MuJoCo's (contacts mode compares the motions sticking allows)")
     return out
 
 

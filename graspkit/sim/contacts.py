@@ -1,14 +1,11 @@
 """Replaying predictions with MuJoCo's own contacts ("contacts" mode).
 
-The hand/object geom pairs of the grasp become explicit MuJoCo contact pairs (every other
-collision off) whose normal stiffness equals K_c's: with solref = (-K, -B) and a constant
-impedance solimp = (d, d, ...), MuJoCo's static normal force is K depth / ((1 - d) A), with A
-the constraint's ``efc_diagA`` at the reference, so K = k_n (1 - d) A for a normal stiffness
-k_n = n^T K_c n. A pair margin of fc0_n / k_n makes the reference carry the normal preload.
-Elliptic cones, noslip iterations and a friction impedance ratio of :data:`IMPRATIO` make the
-friction stick: MuJoCo's soft friction has no position term, so under a held tangential load it
-creeps (measured on the seed power grasp pushed along x: 3e-7 m/s with impratio 10 and 20 noslip
-iterations, an error of 1e-2 after a window of 30 s; none left at 1e7).
+The hand/object geom pairs of the grasp become explicit MuJoCo contact pairs whose normal
+stiffness and preload are K_c's and fc0's (:mod:`graspkit.sim.pairs`). Elliptic cones, noslip
+iterations and a large friction impedance ratio make the friction stick: MuJoCo's soft friction
+has no position term, so under a held tangential load it creeps (measured on the seed power grasp
+pushed along x: 3e-7 m/s with impratio 10 and 20 noslip iterations, an error of 1e-2 after a
+window of 30 s; none left at 1e7).
 
 MuJoCo's mechanics is the rolling-contact model (:mod:`graspkit.scene.rolling`): contacts
 re-detected every step, friction (and torsion, condim 4) sticking without a spring. For a
@@ -18,9 +15,15 @@ validation reports how far the two models' predictions are apart. The replay's d
 step come from the modes of the grasp with the sticking directions held rigid
 (:class:`~graspkit.sim.modes.ConstrainedModes`).
 
-A run settles by spring mode's criterion within a window of ``periods`` of the slowest mode, and
-reports the *difference* to a baseline run without the input (what the reference does by itself
-cancels). A run that does not settle at the coarse step is run again at a finer one.
+A run reports the *difference* to a baseline run without the input at the same time step (what
+the reference does by itself cancels). It settles by spring mode's criterion within a window of
+``periods`` of the slowest mode, with a floor: the reference itself keeps moving a little (creep,
+solver tolerance), so a run counts as settled once it moves no more than :data:`DRIFT` times the
+baseline does at the end of its window, and that baseline motion per variable is the replay's
+``resolution`` (errors below it are not resolved). For the rolling model the velocity that must
+die out is its part in the motions sticking allows, and a validation compares what sticking
+determines (:mod:`graspkit.sim.sticking`). A run that does not settle at the coarse step is run
+again at a finer one.
 
 Joint and synergy springs and the external wrench are those of spring mode
 (:class:`graspkit.sim.springs.SpringReplay`).
@@ -30,16 +33,16 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-import scipy.linalg
 
 from ..errors import SimulationError
-from ..model.stiffness import sticking_rows
 from ..scene.detection import pair_wrench
 from ..scene.grasp import Grasp
-from ..scene.rolling import nearest_contact, normal_components, rotation_between
+from ..scene.rolling import nearest_contact, rotation_between
 from .modes import ConstrainedModes, tangent_stiffness
+from .pairs import contact_pairs_model
 from .settle import Replay
 from .springs import SpringReplay
+from .sticking import Determinate, sticking_system
 
 __all__ = ["ContactReplay", "LIMITATIONS"]
 
@@ -54,13 +57,11 @@ LIMITATIONS_ROLLING = (
 )
 #: defaults under which the bundled models agree (see the README's contacts-mode section)
 PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-6, 20
-NOSLIP_TOLERANCE, SOLVER_TOLERANCE = 1e-12, 1e-12
-#: friction this much harder than the normal direction: its creep under a held load then vanishes
-IMPRATIO = 1e7
+#: a run settles once it moves no more than this many times the baseline run after its window
+DRIFT = 2.0
 #: the time step, times 1 / omega of the fastest mode with sticking contacts (the fine one after a
 #: replay that did not settle)
 STEP_FRACTION, FINE_STEP_FRACTION = 0.1, 0.02
-CONDIM = {"hard_finger": 3, "soft_finger": 4, "complete": 6, "planar_hard_finger": 3, "planar_soft_finger": 4}
 
 
 class ContactReplay(SpringReplay):
@@ -80,19 +81,28 @@ class ContactReplay(SpringReplay):
             )
         self.impedance, self.friction, self.noslip = impedance, friction, int(noslip)
         self.rolling = grasp.spec.conventions.contact == "rolling"
-        self._sticking = _sticking_rows(grasp)
+        self._sticking = sticking_system(grasp)[:2]
         super().__init__(grasp, tolerance=tolerance, **kwargs)
         self.periods = float(periods)
         self.window = periods * 2 * np.pi / self.omega_min
-        self._baseline: Replay | None = None
+        self._baselines: dict[float, Replay] = {}  # the runs without input, by time step
+        self.drift = 0.0  # the baseline's own motion after its window: no run can settle below it
+        self.resolution: dict = {}  # variable -> what the baseline moves by itself over the window
+        # the rolling model: what sticking determines is compared, the rest reported beside
+        self.determinate = Determinate.of(grasp) if self.rolling else None
         self.retried = 0  # replays run again at the fine step
         self.notes.append(LIMITATIONS_ROLLING if self.rolling else LIMITATIONS)
         # where sticking over-constrains the grasp the analysis said so: why a replay disagrees there
         self.notes.extend(n.removeprefix("contacts: ") for n in grasp.notes if ("sticking" in n and "rank" in n) or "locks" in n)
+        if self.determinate is not None and not self.determinate.trivial:
+            self.notes.append("compared: what sticking determines, the motions it allows and the friction forces that load "
+                              "the grasp (normal forces whole); the rest is the sticking springs' O(1e-6) in the model and "
+                              "creep or solver resolution in MuJoCo, shown per case as 'not determined by sticking'")
 
     def settings(self) -> str:
         return (f"mode contacts ({'rolling' if self.rolling else 'material-point'} model), settled when the residual "
-                f"force and the velocity imply displacements below {self.tolerance:g} of the input's, within "
+                f"force and the velocity imply displacements below {self.tolerance:g} of the input's or {DRIFT:g} x the "
+                f"baseline's own after its window ({self.drift / DRIFT:.1e}), whichever is larger, within "
                 f"{self.periods:g} periods of the slowest mode ({self.window:.3g} s), time step {self.timestep:g} s, noslip "
                 f"iterations {self.noslip}, slowest/fastest mode {self.omega_min:.3g}/{self.omega_max:.3g} rad/s "
                 "(sticking contacts)")
@@ -109,24 +119,57 @@ class ContactReplay(SpringReplay):
 
     def run(self, *, dw=None, dref=None, progress=None, on_frame=None, frame_every=None) -> Replay:
         """The response to the input, settled by spring mode's criterion within the window: (run
-        with input) - (baseline without), so that what the reference itself does cancels."""
-        if self._baseline is None:
-            self._baseline = self._window_run(None, None, progress, None, None)
+        with input) - (baseline without, at the same time step), so that what the reference
+        itself does cancels."""
+        baseline = self._baseline_at(self.timestep, progress)
         out = self._window_run(dw, dref, progress, on_frame, frame_every)
         if not out.settle.settled:
             # a larger input can set up an oscillation that the coarse step sustains: this one again, finer
             coarse = self.timestep
             self.model.opt.timestep = FINE_STEP_FRACTION / self.omega_max
             try:
+                baseline = self._baseline_at(self.timestep, progress)
                 out = self._window_run(dw, dref, progress, on_frame, frame_every)
             finally:
                 self.model.opt.timestep = coarse
             if not self.retried:
                 self.notes.append(f"replays that did not settle at the time step {coarse:.3g} s ran again at "
-                                  f"{FINE_STEP_FRACTION / self.omega_max:.3g} s")
+                                  f"{FINE_STEP_FRACTION / self.omega_max:.3g} s (against a baseline at that step)")
             self.retried += 1
-        outputs = {k: out.outputs[k] - self._baseline.outputs[k] for k in out.outputs}
+        outputs = {k: out.outputs[k] - baseline.outputs[k] for k in out.outputs}
         return Replay(outputs, out.settle)
+
+    def _baseline_at(self, step: float, progress) -> Replay:
+        """The run without input at time step ``step`` (once per step). The first one, at the
+        coarse step, sets the settle floor and the replay's resolution."""
+        if step in self._baselines:
+            return self._baselines[step]
+        base = self._baselines[step] = self._window_run(None, None, progress, None, None)
+        if len(self._baselines) == 1:
+            b = base.settle
+            self.drift = DRIFT * max(b.velocity_displacement, b.residual_displacement)
+            drifted = base.outputs
+            if self.determinate is not None and not self.determinate.trivial:
+                drifted = self.determinate(drifted)  # what a validation compares
+            self.resolution = {k: DRIFT * float(np.linalg.norm(v)) for k, v in drifted.items()}
+            self.notes.append(f"replay resolution ({DRIFT:g} x what the reference does by itself over the window: creep, "
+                              "solver tolerance; errors below it stay out of the order fit): "
+                              + ", ".join(f"d{k} {v:.1e}" for k, v in self.resolution.items()))
+        return base
+
+    def displacement_scale(self, dw, dref) -> float:
+        """The input's displacement scale, or the baseline's drift over the tolerance where that is
+        larger: the reference itself creeps (MuJoCo's friction has no position term), so a run
+        counts as settled once it moves no more than the baseline does."""
+        return max(super().displacement_scale(dw, dref), self.drift / self.tolerance)
+
+    def settling_velocity(self, v: np.ndarray) -> np.ndarray:
+        """The velocity a run waits for (:func:`graspkit.sim.settle.settle`): for the rolling model
+        its part in the motions sticking allows. Motion against sticking is creep, which MuJoCo's
+        friction never stops; a validation does not compare it (:mod:`graspkit.sim.sticking`)."""
+        if self.determinate is None or self.determinate.trivial:
+            return v
+        return self.determinate.motions @ v
 
     def begin(self) -> None:
         self.reference_residual()  # at rest at the reference, with MuJoCo's contact forces there (the first residual)
@@ -141,79 +184,10 @@ class ContactReplay(SpringReplay):
 
     # --- the model with calibrated contact pairs ----------------------------------------------------
     def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
-        scene = grasp.scene
-        if scene.mjspec is None:
-            raise SimulationError("contacts mode needs the scene's MjSpec (load the grasp with graspkit.scene.grasp.load_grasp)")
-        spec = scene.mjspec.copy()
-        for geom in spec.geoms:
-            geom.contype, geom.conaffinity = 0, 0
-        for pair in list(spec.pairs):  # the MJCF's own pairs (e.g. hand/hand): the model has none of them
-            spec.delete(pair)
-        pairs = {}
-        for i, (c, info) in enumerate(zip(scene.contacts, grasp.contacts)):
-            key = (c.hand_geom, c.object_geom)
-            if key not in pairs:
-                names = [_geom_name(spec, scene, g, i) for g in key]
-                pair = spec.add_pair(geomname1=names[0], geomname2=names[1])
-                pair.condim = CONDIM[info.model]
-                # torsional and rolling friction as generous as the sliding one over the scene's extent: all stick
-                reach = self.friction * float(scene.model.stat.extent)
-                pair.friction = [self.friction, self.friction, reach, reach, reach]
-                pair.solref = [-1.0, -1.0]
-                pair.solimp = [self.impedance, self.impedance, 0.001, 0.5, 2.0]
-                pairs[key] = len(pairs)
-        try:
-            m = spec.compile()
-        except ValueError as exc:
-            raise SimulationError(f"contacts mode could not build its contact pairs: {str(exc).strip()}") from None
-        m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-        m.opt.noslip_iterations = max(int(m.opt.noslip_iterations), self.noslip)
-        m.opt.noslip_tolerance = min(float(m.opt.noslip_tolerance), NOSLIP_TOLERANCE)
-        m.opt.tolerance = min(float(m.opt.tolerance), SOLVER_TOLERANCE)
-        m.opt.impratio = max(float(m.opt.impratio), IMPRATIO)
-        # the compiled model numbers its pairs in its own order: look each one up by its geoms
-        self._pairs = {key: next(p for p in range(m.npair) if {int(m.pair_geom1[p]), int(m.pair_geom2[p])} == set(key))
-                       for key in pairs}
-        self._calibrate(m, grasp)
+        m, self._pairs, notes = contact_pairs_model(grasp, impedance=self.impedance, friction=self.friction,
+                                                    noslip=self.noslip)
+        self.notes.extend(notes)
         return m
-
-    def _normal(self, grasp: Grasp, i: int) -> tuple[float, float]:
-        """(k_n, fc0_n): the normal stiffness and normal preload of contact i."""
-        mc, info = grasp.material[i], grasp.contacts[i]
-        start = sum(c.size for c in grasp.material[:i])
-        block = grasp.model.Kc[start : start + mc.size, start : start + mc.size]
-        K6 = mc.B.T @ block @ mc.B
-        n = mc.frame.T @ np.asarray(info.normal)
-        f6 = mc.B.T @ grasp.fc[start : start + mc.size]
-        return float(n @ K6[:3, :3] @ n), float(n @ f6[:3])
-
-    def _calibrate(self, m: mujoco.MjModel, grasp: Grasp) -> None:
-        scene = grasp.scene
-        d = mujoco.MjData(m)
-        d.qpos[:] = scene.qpos_ref
-        m.pair_margin[:] = 1e-3 * float(m.stat.extent)  # detect the touching pairs for A
-        mujoco.mj_forward(m, d)
-        done = set()
-        for i, c in enumerate(scene.contacts):
-            p = self._pairs[(c.hand_geom, c.object_geom)]
-            if p in done:
-                continue
-            done.add(p)
-            hits = [k for k in range(d.ncon) if {int(d.contact[k].geom1), int(d.contact[k].geom2)} == {c.hand_geom, c.object_geom}]
-            if not hits:
-                raise SimulationError(f"contacts mode: MuJoCo finds no contact for pair {p} (contact {i}) at the reference")
-            k_n, f_n = self._normal(grasp, i)
-            if k_n <= 0:
-                raise SimulationError(f"contacts mode: contact {i} has no normal stiffness (n^T K_c n = {k_n:g})")
-            A = float(d.efc_diagA[d.contact[hits[0]].efc_address])
-            dist = float(d.contact[hits[0]].dist)
-            K = k_n * (1.0 - self.impedance) * A
-            # critical damping of the normal direction (effective mass 1 / A), in solref's units
-            B = 2.0 * (1.0 - self.impedance) * np.sqrt(k_n * A)
-            m.pair_solref[p] = [-K, -B]
-            m.pair_margin[p] = dist + f_n / k_n
-            if f_n < 0:
-                self.notes.append(f"contact {i} has a pulling normal preload ({f_n:g}); MuJoCo's contacts only push")
 
     # --- forces: MuJoCo's, measured ---------------------------------------------------------------
     def _contact_forces(self, qfrc: np.ndarray) -> np.ndarray:
@@ -255,20 +229,6 @@ class ContactReplay(SpringReplay):
         return float(np.max(np.abs(self._residual(d.qfrc_applied))))
 
 
-def _sticking_rows(grasp: Grasp) -> tuple[np.ndarray, np.ndarray]:
-    """(K_n, A): MuJoCo's contacts as springs along the normals alone (K_c's normal stiffness
-    n^T K_c n per contact) and the rows A over (q, u) of the directions its friction holds
-    (:func:`graspkit.model.stiffness.sticking_rows`)."""
-    gm = grasp.model
-    normals = [normal_components(mc, c.normal) for c, mc in zip(grasp.contacts, grasp.material)]
-    blocks, start = [], 0
-    for n, mc in zip(normals, grasp.material):
-        sl = slice(start, start + mc.size)
-        start += mc.size
-        blocks.append(float(n @ gm.Kc[sl, sl] @ n) * np.outer(n, n))
-    return scipy.linalg.block_diag(*blocks), sticking_rows(gm.J, gm.G, normals, [mc.size for mc in grasp.material])
-
-
 def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(R_c, point) of the rolling model for MuJoCo's contact of the pair of ``c`` nearest the
     material point ``p_o`` (:mod:`graspkit.scene.rolling`); ``Rc`` is the object-attached frame."""
@@ -278,16 +238,3 @@ def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarra
     con, n = found
     turn = Rc @ mc.frame.T  # R_o R_o(0)^T
     return rotation_between(turn @ np.asarray(c.normal), n) @ Rc, np.array(con.pos)
-
-
-def _geom_name(spec, scene, g: int, i: int) -> str:
-    m = scene.model
-    name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
-    if name:
-        return name
-    body = spec.body(scene.body_name(int(m.geom_bodyid[g])))
-    if body is None:
-        raise SimulationError(f"contacts mode: contact {i}'s geom {g} is unnamed, on an unnamed body; name them")
-    geom = body.geoms[g - int(m.body_geomadr[m.geom_bodyid[g]])]
-    geom.name = f"graspkit_geom{g}"
-    return geom.name

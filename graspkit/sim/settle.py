@@ -52,7 +52,8 @@ class Replay:
 
 
 class Stepper(Protocol):
-    """What :func:`settle` needs of a replay."""
+    """What :func:`settle` needs of a replay (and, optionally, ``settling_velocity(v)``: the part
+    of the velocity that must die out, all of it by default)."""
 
     tolerance: float
     max_time: float
@@ -91,12 +92,14 @@ def settle(
     r = np.zeros(0)
     max_steps = int(np.ceil(stepper.max_time / stepper.timestep)) + 1
     budget = float(getattr(stepper, "budget", REPLAY_BUDGET))
+    watch = getattr(stepper, "settling_velocity", None)  # the part of the velocity that must die out
     while t < stepper.max_time and steps < max_steps:
         if steps % 64 == 0 and _time.perf_counter() - start > budget:
             raise SimulationError(f"the replay ran out of its wall-clock budget of {budget:g} s at t = {t:.4g} s of at most "
                                   f"{stepper.max_time:.4g} s of simulated time (validate --budget)")
         t, state, r, v = stepper.evaluate(dw, dref)
-        residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(v))) if v.size else 0.0
+        moving = v if watch is None else watch(v)
+        residual, velocity = float(np.max(np.abs(r))), float(np.max(np.abs(moving))) if v.size else 0.0
         if not (np.isfinite(residual) and np.isfinite(velocity)):
             raise SimulationError(f"the replay diverged at t = {t:.4g} s (non-finite forces)")
         if on_frame is not None and t >= next_frame:
@@ -118,7 +121,7 @@ def settle(
     state = stepper.final_state(dw, dref, state)
     if on_frame is not None:
         on_frame(t, state)
-    if not np.isfinite(ex) and r.size:
+    if not settled and r.size:  # in the loop it is only computed when the velocity is in tolerance
         ex = stepper.implied_displacement(r)
     wall = _time.perf_counter() - start
     return state, Settle(settled, float(t), steps, residual, velocity, ex, ev, tol, wall)

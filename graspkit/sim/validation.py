@@ -11,9 +11,10 @@ A prediction is negligible when it is below 1e-6 of what that variable reaches f
 unit input (the norm of its rows of the canonical form, times the amplitude): then the relative
 error is None, and the absolute error (the simulated deviation itself) still has an order, so
 that e.g. replaying a kinematic grasp displacement shows dfc = O(a^2). Errors below
-``precision`` times ||pred|| (times the reach, for a negligible prediction) are the replay's
-resolution and stay out of the order fit; a variable whose errors are all below it gets order None ("linear to the replay's
-precision").
+``precision`` times ||pred|| (times the reach, for a negligible prediction), or below the
+replay's own ``resolution`` of the variable (contacts mode: what the reference does by itself
+over the window), are the replay's resolution and stay out of the order fit; a variable whose
+errors are all below it gets order None ("linear to the replay's precision").
 
 Amplitude units: the reference input in its own units (dsigma_r: the synergy's [rad]); dw in units of the grasp's force
 scale (the largest preload component, 1 N without preload) for forces, times the model extent
@@ -43,6 +44,9 @@ ACTUATION_OUTPUTS = ("sigma", "eta", "q_r")
 DEFAULT_AMPLITUDES = (1e-2, 3e-3, 1e-3)
 #: a prediction below this fraction of the variable's reach (see the module doc) is negligible
 NEGLIGIBLE = 1e-6
+#: a first-order prediction below this share of the variable's reach is nearly zero: its relative
+#: error measures the second order (the report says so)
+SMALL_SHARE = 1e-3
 #: relative errors below this are the replay's resolution (see the module doc)
 PRECISION = 1e-6
 #: the verdict "wrong" (Validation.disagreements): order below this and relative error above that
@@ -70,6 +74,11 @@ class Case:
     #: contacts mode on the material-point model: variable -> ||pred - pred_rolling|| / ||pred|| (the
     #: relative error the replay would show if MuJoCo followed the rolling model exactly)
     model_difference: dict = field(default_factory=dict)
+    #: contacts mode on the rolling model: per amplitude, variable -> (||pred||, ||sim||) of the part
+    #: sticking leaves undetermined (not compared; :mod:`graspkit.sim.sticking`)
+    undetermined: tuple = ()
+    #: variable -> ||pred|| / (amplitude x reach): how far the first order is from vanishing
+    share: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
@@ -82,6 +91,7 @@ class Case:
             "settled": list(self.settled),
             "residual": list(self.residual),
             **({"model_difference": self.model_difference} if self.model_difference else {}),
+            **({"undetermined": [{v: list(p) for v, p in u.items()} for u in self.undetermined]} if self.undetermined else {}),
         }
 
 
@@ -147,8 +157,14 @@ class Validation:
                                   else "(linear to the replay's precision)")
                     lines.append(f"  d{v:6s} relative error {errs}   order {order:.2f}" if order is not None
                                  else f"  d{v:6s} relative error {errs}   {unresolved}")
+                    share = c.share.get(v, 1.0)
+                    if order is not None and order >= WRONG_ORDER and err[-1] > WRONG_ERROR and share < SMALL_SHARE:
+                        lines[-1] += f"   (its first order is {share:.0e} of its reach: the second order dominates)"
                 if v in c.model_difference and c.model_difference[v] is not None:
                     lines[-1] += f"   (rolling model: {c.model_difference[v]:.1e} apart)"
+            if c.undetermined:
+                parts = [f"d{v} {p:.1e} predicted, {s:.1e} {replayed}" for v, (p, s) in c.undetermined[-1].items() if max(p, s) > 0]
+                lines.append(f"  not determined by sticking (not compared, amplitude {c.amplitudes[-1]:g}): " + "; ".join(parts))
         pairs = [(d, c.relative_error[v][-1]) for c in self.cases for v, d in c.model_difference.items()
                  if v != "fc" and d is not None and c.relative_error.get(v) is not None]
         if pairs:
@@ -284,12 +300,15 @@ def validate(
         rolling, why = rolling_canonical(grasp)
         if rolling is None:
             extra_notes = (f"the rolling-contact model of this grasp cannot be built, so its difference is not shown: {why}",)
+    determinate = getattr(replay, "determinate", None)
+    if determinate is not None and determinate.trivial:
+        determinate = None
     results = []
     total = len(cases) * len(amplitudes)
     done = 0
     for label, dw, dsr in cases:
         dw, dsr = np.asarray(dw, float), np.asarray(dsr, float)
-        sims, preds, settled, residual = [], [], [], []
+        sims, preds, settled, residual, undetermined = [], [], [], [], []
         for a in amplitudes:
             if progress is not None:
                 progress(f"[{done + 1}/{total}] {label} at amplitude {a:g}")
@@ -297,12 +316,18 @@ def validate(
             if on_case is not None:
                 on_case(label, a, a * dw, a * dsr, pred)
             out = replay.run(dw=a * dw, dref=a * dsr, progress=progress, on_frame=on_frame, frame_every=frame_every)
-            sims.append(out.outputs)
+            sim = out.outputs
+            if determinate is not None:  # compare what sticking determines; report the rest beside
+                parts = determinate(sim), determinate(pred)
+                undetermined.append({v: (float(np.linalg.norm(pred[v] - parts[1][v])),
+                                         float(np.linalg.norm(sim[v] - parts[0][v]))) for v in ("fc", "q", "u")})
+                sim, pred = parts
+            sims.append(sim)
             preds.append(pred)
             settled.append(out.settle.settled)
             residual.append(out.settle.residual)
             done += 1
-        rel, order, absolute = {}, {}, {}
+        rel, order, absolute, shares = {}, {}, {}, {}
         unit = np.concatenate([dw, dsr])
         for v in variables:
             reach = float(np.linalg.norm(cf.phi_i[cf.dependent.slice(v)], 2) * np.linalg.norm(unit))
@@ -310,8 +335,10 @@ def validate(
             errs = [float(np.linalg.norm(s[v] - p[v])) for s, p in zip(sims, preds)]
             absolute[v] = errs
             negligible = min(n / a for n, a in zip(norms, amplitudes)) <= NEGLIGIBLE * reach
+            shares[v] = min(n / a for n, a in zip(norms, amplitudes)) / reach if reach > 0 else 0.0
             rel[v] = None if negligible else [e / n for e, n in zip(errs, norms)]
-            floor = [precision * (reach * a if negligible else n) for n, a in zip(norms, amplitudes)]
+            least = getattr(replay, "resolution", {}).get(v, 0.0)  # contacts mode: what the reference does by itself
+            floor = [max(precision * (reach * a if negligible else n), least) for n, a in zip(norms, amplitudes)]
             resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
         difference = {}
@@ -322,7 +349,7 @@ def validate(
                 n = float(np.linalg.norm(unit_pred[v]))
                 difference[v] = float(np.linalg.norm(unit_pred[v] - other[v])) / n if n > NEGLIGIBLE else None
         results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,
-                            tuple(sims), tuple(preds), label, ref, difference))
+                            tuple(sims), tuple(preds), label, ref, difference, tuple(undetermined), shares))
     notes = tuple(getattr(replay, "notes", ())) + extra_notes
     scale = float(np.max(np.abs(np.concatenate([grasp.model.J.T @ grasp.fc, grasp.model.G @ grasp.fc]))))
     return Validation(mode, tuple(results), replay.reference_residual(), notes, scale)
