@@ -67,8 +67,8 @@ STEP_FRACTION, FINE_STEP_FRACTION = 0.1, 0.02
 class ContactReplay(SpringReplay):
     """Contacts-mode replay (see the module doc). ``impedance`` is d, ``friction`` the sliding
     friction coefficient of every pair, ``noslip`` MuJoCo's noslip iterations; a run settles by
-    spring mode's criterion (``tolerance`` of the input's displacement scale) within a window of
-    ``periods`` of the slowest mode."""
+    spring mode's criterion (``tolerance`` of the input's displacement scale, or the baseline's
+    drift) within a window of ``periods`` of the slowest mode."""
 
     mode = "contacts"
 
@@ -100,9 +100,10 @@ class ContactReplay(SpringReplay):
                               "creep or solver resolution in MuJoCo, shown per case as 'not determined by sticking'")
 
     def settings(self) -> str:
+        own = f"{self.drift / DRIFT:.1e}" if self._baselines else "measured by the first run"
         return (f"mode contacts ({'rolling' if self.rolling else 'material-point'} model), settled when the residual "
                 f"force and the velocity imply displacements below {self.tolerance:g} of the input's or {DRIFT:g} x the "
-                f"baseline's own after its window ({self.drift / DRIFT:.1e}), whichever is larger, within "
+                f"baseline's own after its window ({own}), whichever is larger, within "
                 f"{self.periods:g} periods of the slowest mode ({self.window:.3g} s), time step {self.timestep:g} s, noslip "
                 f"iterations {self.noslip}, slowest/fastest mode {self.omega_min:.3g}/{self.omega_max:.3g} rad/s "
                 "(sticking contacts)")
