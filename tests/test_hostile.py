@@ -290,3 +290,14 @@ def test_a_tiny_joint_stiffness_names_its_field(tmp_path, capsys):
     assert "[stiffness]" in text
     spec.write_text(text.replace("[stiffness]", "[stiffness]\nkq = 1e-300", 1))
     assert "stiffness.kq has an entry of magnitude 1e-300" in one_line(capsys, ["analyze", spec])
+
+
+def test_a_stated_stiffness_that_nothing_uses_is_said_to_be_unused(tmp_path):
+    """kc_torsion with hard-finger contacts (no moment component) does nothing: the notes say so."""
+    from graspkit.scene.grasp import load_grasp
+
+    spec = spec_copy(tmp_path, "tripod_hand", [('model = "soft_finger"', 'model = "hard_finger"')])
+    notes = load_grasp(spec, progress=lambda s: None).notes
+    assert any("kc_torsion is not used (no contact has a moment component)" in n for n in notes)
+    soft = load_grasp(MODELS / "tripod_hand.toml", progress=lambda s: None).notes  # there it is the torsion's
+    assert not any("kc_torsion is not used" in n for n in soft)

@@ -161,7 +161,7 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
         point=spec.conventions.jacobian, wrench=spec.conventions.wrench, rolling=rolling,
     )
     sources: dict[str, str] = {}
-    Kc = _kc(spec, scene, material, sources)
+    Kc = _kc(spec, scene, material, sources, notes)
     if rolling is not None:
         Kc = sticking_stiffness(spec, scene, material, Kc, sources, notes, ex.J, ex.G)
     params, synergy = _actuation(spec, scene, ex.J.T @ fc, sources, notes)
@@ -389,10 +389,15 @@ def _preload(spec, scene, frames, material, notes) -> list[np.ndarray]:
     return out
 
 
-def _kc(spec, scene, material, sources):
+def _kc(spec, scene, material, sources, notes):
+    torsion = spec.stiffness.kc_torsion is not None
     if spec.stiffness.kc is not None:
         sources["Kc"] = "from the spec"
+        if torsion:
+            notes.append("stiffness: kc_torsion is not used (stiffness.kc gives K_c whole)")
         return spec.stiffness.kc
+    if torsion and not any(int(np.argmax(row)) >= 3 for mc in material for row in mc.B):
+        notes.append("stiffness: kc_torsion is not used (no contact has a moment component)")
     blocks = []
     for i, (c, mc) in enumerate(zip(scene.contacts, material)):
         if c.solref[0] >= 0:
