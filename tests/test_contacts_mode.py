@@ -65,7 +65,7 @@ def test_the_rolling_tripod_agrees_on_what_sticking_determines():
             errs, order = case.relative_error[var], case.order[var]
             if errs is not None and order is not None:  # None: every error is within the replay's resolution
                 assert order >= 1.25, (case.label, var, order)
-    # the squeeze along the synergies and the vertical load agree to second order
+    # the synergy inputs and the moments about x and y agree to second order
     cases = {c.label: c for c in v.cases}
     for label in ("dsigma_r[0]", "dsigma_r[1]", "dw[3]", "dw[4]"):
         assert cases[label].relative_error["fc"][-1] <= 1e-2 and cases[label].order["fc"] >= 1.8, label
