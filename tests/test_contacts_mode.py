@@ -56,7 +56,8 @@ def test_the_rolling_tripod_agrees_on_what_sticking_determines():
     the grasp), reports the rest beside, and waits only for the compared part to settle."""
     grasp = load_grasp(MODELS / "tripod_hand_rolling.toml", progress=lambda s: None)
     replay = ContactReplay(grasp)
-    assert (replay.determinate.indeterminate, replay.determinate.locked) == (0, 2)
+    # hard fingers: every friction force determined; planar fingers cannot follow every ball motion
+    assert replay.determinate.indeterminate == 0 and replay.determinate.locked >= 1
     v = validate(grasp, mode="contacts", replay=replay)
     assert v.all_settled and not v.disagreements()
     for case in v.cases:

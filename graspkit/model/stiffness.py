@@ -22,10 +22,12 @@ import scipy.linalg
 
 from ..errors import StiffnessError
 
-__all__ = ["as_stiffness", "sticking", "sticking_rows", "STICKING_RATIO"]
+__all__ = ["as_stiffness", "sticking", "sticking_rows", "sticking_structure", "STICKING_RATIO", "DEPENDENT"]
 
 #: the rolling-contact model's sticking directions: this many times the stiffest normal spring
 STICKING_RATIO = 1e6
+#: singular values of the sticking rows below this (relative) count as dependent
+DEPENDENT = 1e-6
 
 _SYMMETRY_RTOL = 1e-9
 _DEFINITENESS_RTOL = 1e-12
@@ -172,3 +174,18 @@ def sticking_rows(J: np.ndarray, G: np.ndarray, normals: Sequence[np.ndarray], b
         T = scipy.linalg.null_space(np.asarray(n, float)[None, :]).T
         rows.append(T @ np.hstack([J[sl], -G.T[sl]]))
     return np.vstack(rows) if rows else np.zeros((0, J.shape[1] + G.shape[0]))
+
+
+def sticking_structure(A: np.ndarray, nu: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """What the sticking rows A (over (q, u), the last ``nu`` columns the object's) leave:
+    (an orthonormal basis of A's range, one of its null space (the motions sticking allows),
+    the number of object directions no allowed motion reaches: those friction alone locks).
+    Singular values below :data:`DEPENDENT` of the largest count as zero."""
+    rows, n = A.shape
+    if rows == 0:
+        return np.zeros((0, 0)), np.eye(n), 0
+    U, s, Vt = np.linalg.svd(A)
+    rank = int(np.sum(s > DEPENDENT * s[0])) if s.size else 0
+    Z = Vt[rank:].T
+    movable = int(np.linalg.matrix_rank(Z[n - nu:], tol=DEPENDENT)) if Z.size else 0
+    return U[:, :rank], Z, nu - movable

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError, SceneError, SpecError
-from ..model.stiffness import STICKING_RATIO, as_stiffness, sticking, sticking_rows
+from ..model.stiffness import STICKING_RATIO, as_stiffness, sticking, sticking_rows, sticking_structure
 from .detection import DetectedContact
 from .refine import refine
 
@@ -190,28 +190,21 @@ def sticking_stiffness(spec, scene, material, Kc, sources, notes, J=None, G=None
     return out
 
 
-#: singular values of the sticking rows below this (relative) count as dependent
-DEPENDENT = 1e-6
-
-
 def _constraint_notes(A: np.ndarray, nu: int) -> list[str]:
     """What the sticking directions A (rows over (q, u), the last ``nu`` the object's) leave:
     indeterminate forces, object directions that friction alone locks."""
     if not A.size:
         return []
-    _, s, Vt = np.linalg.svd(A)
-    rank = int(np.sum(s > DEPENDENT * s[0]))
-    rows, n = A.shape
+    rng, _, locked = sticking_structure(A, nu)
+    rows, rank = A.shape[0], rng.shape[1]
     out = []
     if rank < rows:
         out.append(f"contacts: the {rows} sticking directions have rank {rank}: {rows - rank} combination(s) of the friction "
                    "forces are statically indeterminate; the model resolves them by its equal sticking springs, MuJoCo "
                    "by its solver, so those parts of dfc are not MuJoCo's (contacts mode compares the others)")
-    free = Vt[rank:].T  # the motions the sticking directions leave
-    movable = int(np.linalg.matrix_rank(free[n - nu:], tol=DEPENDENT)) if free.size else 0
-    if movable < nu:
-        out.append(f"contacts: sticking friction alone locks {nu - movable} of the object's {nu} directions (the motions it "
-                   f"leaves move the object in {movable}): there its displacements are those of the sticking springs, "
+    if locked:
+        out.append(f"contacts: sticking friction alone locks {locked} of the object's {nu} directions (the motions it "
+                   f"leaves move the object in {nu - locked}): there its displacements are those of the sticking springs, "
                    "not MuJoCo's (contacts mode compares the motions sticking allows)")
     return out
 

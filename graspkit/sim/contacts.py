@@ -81,7 +81,8 @@ class ContactReplay(SpringReplay):
             )
         self.impedance, self.friction, self.noslip = impedance, friction, int(noslip)
         self.rolling = grasp.spec.conventions.contact == "rolling"
-        self._sticking = sticking_system(grasp)[:2]
+        Kn, A, normals = sticking_system(grasp)
+        self._sticking = Kn, A
         super().__init__(grasp, tolerance=tolerance, **kwargs)
         self.periods = float(periods)
         self.window = periods * 2 * np.pi / self.omega_min
@@ -89,7 +90,7 @@ class ContactReplay(SpringReplay):
         self.drift = 0.0  # the baseline's own motion after its window: no run can settle below it
         self.resolution: dict = {}  # variable -> what the baseline moves by itself over the window
         # the rolling model: what sticking determines is compared, the rest reported beside
-        self.determinate = Determinate.of(grasp) if self.rolling else None
+        self.determinate = Determinate(A, normals, grasp.model.J.shape[1]) if self.rolling else None
         self.retried = 0  # replays run again at the fine step
         self.notes.append(LIMITATIONS_ROLLING if self.rolling else LIMITATIONS)
         # where sticking over-constrains the grasp the analysis said so: why a replay disagrees there

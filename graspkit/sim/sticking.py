@@ -23,9 +23,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from ..model.stiffness import sticking_rows
+from ..model.stiffness import sticking_rows, sticking_structure
 from ..scene.grasp import Grasp
-from ..scene.rolling import DEPENDENT, normal_components
+from ..scene.rolling import normal_components
 
 __all__ = ["Determinate", "sticking_system"]
 
@@ -52,27 +52,13 @@ class Determinate:
     number of object directions it holds."""
 
     def __init__(self, A: np.ndarray, normals: list[np.ndarray], nq: int):
-        rows, n = A.shape
-        if rows:
-            U, s, Vt = np.linalg.svd(A)
-            rank = int(np.sum(s > DEPENDENT * s[0]))
-        else:
-            U, Vt, rank = np.zeros((0, 0)), np.eye(n), 0
-        Z = Vt[rank:].T
+        rng, Z, self.locked = sticking_structure(A, A.shape[1] - nq)
         self.motions = Z @ Z.T
-        self.indeterminate = rows - rank
-        nu = n - nq
-        self.locked = nu - (int(np.linalg.matrix_rank(Z[nq:], tol=DEPENDENT)) if Z.size else 0)
+        self.indeterminate = A.shape[0] - rng.shape[1]
         T = scipy.linalg.block_diag(*[scipy.linalg.null_space(v[None, :]).T for v in normals]) if normals else np.zeros((0, 0))
         N = scipy.linalg.block_diag(*[np.outer(v, v) for v in normals]) if normals else np.zeros((0, 0))
-        Ur = U[:, :rank]
-        self.forces = N + T.T @ Ur @ Ur.T @ T
+        self.forces = N + T.T @ rng @ rng.T @ T
         self.nq = nq
-
-    @classmethod
-    def of(cls, grasp: Grasp) -> Determinate:
-        _, A, normals = sticking_system(grasp)
-        return cls(A, normals, grasp.model.J.shape[1])
 
     @property
     def trivial(self) -> bool:

@@ -334,8 +334,9 @@ def validate(
             norms = [float(np.linalg.norm(p[v])) for p in preds]
             errs = [float(np.linalg.norm(s[v] - p[v])) for s, p in zip(sims, preds)]
             absolute[v] = errs
-            negligible = min(n / a for n, a in zip(norms, amplitudes)) <= NEGLIGIBLE * reach
-            shares[v] = min(n / a for n, a in zip(norms, amplitudes)) / reach if reach > 0 else 0.0
+            per_unit = min(n / a for n, a in zip(norms, amplitudes))  # the first order per unit amplitude
+            negligible = per_unit <= NEGLIGIBLE * reach
+            shares[v] = per_unit / reach if reach > 0 else 0.0
             rel[v] = None if negligible else [e / n for e, n in zip(errs, norms)]
             least = getattr(replay, "resolution", {}).get(v, 0.0)  # contacts mode: what the reference does by itself
             floor = [max(precision * (reach * a if negligible else n), least) for n, a in zip(norms, amplitudes)]
