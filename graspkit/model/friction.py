@@ -24,7 +24,11 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["FrictionCones", "cones_for"]
+__all__ = ["FrictionCones", "cones_for", "boundary_notes", "ON_BOUNDARY"]
+
+#: a contact whose friction margin is below this fraction of its normal force is on its cone's
+#: boundary (it slides); one whose normal force is below this fraction of the largest carries none
+ON_BOUNDARY = 1e-2
 
 
 def _ratio(force: np.ndarray, mu: np.ndarray) -> np.ndarray:
@@ -101,3 +105,28 @@ def cones_for(w_size: int, contact_sizes, mu: float, mu_t: float = 0.0) -> Frict
     n = len(Bs)
     return FrictionCones(tuple(Bs), np.tile([1.0, 0.0, 0.0], (n, 1)), np.full(n, float(mu)), np.full(n, float(mu_t)),
                          np.array([B.shape[0] == 6 for B in Bs]))
+
+
+def boundary_notes(cones: FrictionCones, fc, labels) -> list[str]:
+    """Notes on the contacts whose reference force ``fc`` the linear model cannot follow in every
+    direction: on their cone's boundary (sliding: sticking holds only for loads inward) or carrying
+    no normal force (touching: the bilateral contact holds only for loads that press it).
+    ``labels`` name the contacts in fc order."""
+    fn, _, _ = cones.parts(fc)
+    margins = cones.margins(fc)
+    largest = float(np.max(fn, initial=0.0))
+    unloaded = [i for i in range(fn.size) if not cones.welded[i] and fn[i] <= ON_BOUNDARY * largest]
+    sliding = [i for i in range(fn.size) if i not in unloaded and margins[i] <= ON_BOUNDARY * fn[i]]
+    notes = []
+    if sliding:
+        notes.append("contacts: on their friction cone's boundary at the reference (sliding): "
+                     + "; ".join(f"{labels[i]}: margin {margins[i]:.2g} N of its normal force {fn[i]:.3g} N" for i in sliding)
+                     + ". The model holds them sticking; under a load outward they slide, so predictions hold only "
+                     "for inputs that load them inward")
+    if unloaded:
+        notes.append("contacts: touching with no normal force at the reference (below "
+                     f"{ON_BOUNDARY:g} of the largest, {largest:.3g} N): "
+                     + "; ".join(f"{labels[i]}: {fn[i]:.2g} N" for i in unloaded)
+                     + ". The model holds them bilateral; under a load that pulls them away they separate, so "
+                     "predictions hold only for inputs that press them")
+    return notes

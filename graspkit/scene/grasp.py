@@ -25,7 +25,7 @@ import numpy as np
 from .._threads import one_blas_thread
 from ..errors import InputError, SceneError, SpecError
 from ..model.actuation import SOFT_SYNERGY, actuation
-from ..model.friction import FrictionCones
+from ..model.friction import FrictionCones, boundary_notes
 from ..model.grasp_model import GraspModel
 from ..model.synergy import SynergyMap
 from .contact_models import ContactInfo, contact_frame
@@ -76,11 +76,7 @@ class Grasp:
 
     def friction_cones(self) -> FrictionCones:
         """The contacts' friction cones (:mod:`graspkit.model.friction`), in fc order."""
-        normals = [np.asarray(c.frame) @ np.asarray(c.normal) for c in self.contacts]  # frame rows: axes
-        return FrictionCones(tuple(mc.B for mc in self.material), np.array(normals),
-                             np.array([c.friction[0] for c in self.contacts]),
-                             np.array([c.friction[1] for c in self.contacts]),
-                             np.array([c.model == "complete" for c in self.contacts]))
+        return _cones(self.contacts, self.material)
 
     def matrices(self) -> dict[str, np.ndarray]:
         return {n: np.asarray(v) for n, v in self.model.parameters().items()}
@@ -189,8 +185,15 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
         )
         for i, (c, frame, name, f) in enumerate(zip(scene.contacts, frames, models, fc_blocks))
     )
+    notes += boundary_notes(_cones(infos, material), fc, [f"contact {c.index} ({c.hand_body}/{c.hand_geom})" for c in infos])
     return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene,
                  tuple(material), synergy)
+
+
+def _cones(contacts, material) -> FrictionCones:
+    normals = [np.asarray(c.frame) @ np.asarray(c.normal) for c in contacts]  # frame rows: axes
+    return FrictionCones(tuple(mc.B for mc in material), np.array(normals), np.array([c.friction[0] for c in contacts]),
+                         np.array([c.friction[1] for c in contacts]), np.array([c.model == "complete" for c in contacts]))
 
 
 def _friction(spec: GraspSpec, m, c) -> tuple[float, float]:
