@@ -3,11 +3,13 @@ model's difference from it reported beside its errors."""
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from graspkit.cli import main
 from graspkit.scene.grasp import load_grasp
 from graspkit.sim.contacts import ContactReplay
+from graspkit.sim.track import Track
 from graspkit.sim.validation import unit_cases, validate
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
@@ -58,6 +60,10 @@ def test_the_rolling_tripod_agrees_on_what_sticking_determines():
     replay = ContactReplay(grasp)
     # hard fingers: every friction force determined; planar fingers cannot follow every ball motion
     assert replay.determinate.indeterminate == 0 and replay.determinate.locked >= 1
+    # no input, no response: the baseline is subtracted at the run's own time, whenever it settles
+    still = replay.run()
+    assert all(np.array_equal(x, np.zeros_like(x)) for x in still.outputs.values())
+    assert all(np.array_equal(x, np.zeros_like(x)) for x in still.creep.values())
     v = validate(grasp, mode="contacts", replay=replay)
     assert v.all_settled and not v.disagreements()
     for case in v.cases:
@@ -65,10 +71,30 @@ def test_the_rolling_tripod_agrees_on_what_sticking_determines():
         for var in ("fc", "u"):
             errs, order = case.relative_error[var], case.order[var]
             if errs is not None and order is not None:  # None: every error is within the replay's resolution
-                assert order >= 1.25, (case.label, var, order)
+                # the pinch synergy's du flattens at 6e-5 relative (5e-10 m): order 1.3
+                assert order >= (1.25 if (case.label, var) == ("dsigma_r[1]", "u") else 1.8), (case.label, var, order)
     # the synergy inputs and the moments about x and y agree to second order
     cases = {c.label: c for c in v.cases}
     for label in ("dsigma_r[0]", "dsigma_r[1]", "dw[3]", "dw[4]"):
         assert cases[label].relative_error["fc"][-1] <= 1e-2 and cases[label].order["fc"] >= 1.8, label
+    for label in ("dsigma_r[0]", "dw[3]", "dw[4]"):
+        assert cases[label].relative_error["u"][-1] <= 1e-2 and cases[label].order["u"] >= 1.8, label
     assert "baseline's own after its window" in replay.settings()
-    assert any(n.startswith("replay resolution") for n in v.notes)
+    assert any(n.startswith("replay resolution") for n in v.notes) and "creep the input adds" in v.report()
+    # an input adds creep, measured over its run's end (it bounds the runs that do not settle)
+    pushed = replay.run(dw=1e-3 * np.asarray(unit_cases(grasp)[5][1]))
+    assert pushed.settle.settled and np.linalg.norm(pushed.creep["fc"]) > 0
+
+
+def test_a_track_gives_back_the_state_of_any_recorded_step():
+    m = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    track = Track(d)
+    for _ in range(10):
+        mujoco.mj_step(m, d)
+        track.record(d.time)
+    wanted = track.states[4]
+    track.restore(wanted[0] + 0.3 * m.opt.timestep, m.opt.timestep)  # within half a step of step 4
+    assert d.time == wanted[0] and np.array_equal(d.qpos, wanted[1]) and np.array_equal(d.qvel, wanted[2])
+    assert np.array_equal(track.velocity(wanted[0], m.opt.timestep), wanted[2]) and len(track) == 10

@@ -5,7 +5,7 @@ import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from graspkit.algebra.linalg import rref, rref_exact
+from graspkit.algebra.linalg import equilibrate, rref, rref_exact
 
 
 @settings(max_examples=60, deadline=None)
@@ -57,3 +57,15 @@ def test_graspkit_runs_on_one_blas_thread_and_restores_the_callers(monkeypatch):
     assert [t["num_threads"] for t in blas_threads()] == before
     with one_blas_thread():
         assert {t["num_threads"] for t in blas_threads()} == {1}
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(2, 8), st.integers(2, 8), st.integers(0, 2**31 - 1))
+def test_ruiz_equilibration_balances_every_row_and_column_by_powers_of_two(m, n, seed):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((m, n)) * 10.0 ** rng.integers(-9, 9, size=(m, n))
+    r, c = equilibrate(A, iterations=60)
+    assert np.all(np.log2(r) == np.round(np.log2(r))) and np.all(np.log2(c) == np.round(np.log2(c)))
+    B = np.abs(A) * r[:, None] * c[None, :]
+    assert np.all((B.max(axis=1) >= 0.5) & (B.max(axis=1) <= 2)) and np.all((B.max(axis=0) >= 0.5) & (B.max(axis=0) <= 2))
+

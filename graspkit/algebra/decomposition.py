@@ -17,7 +17,8 @@ coefficients: by an SVD of the small coefficient matrix in floating point (stack
 themselves would compare the rounding of different RREFs), by exact RREF otherwise.
 
 In floating point the FGM is first equilibrated (power-of-two row and column scaling, which
-keeps every nullity pattern), its nullspace taken by SVD with rank tolerance
+keeps every nullity pattern; balanced by Ruiz's iteration before an SVD), its nullspace taken by
+SVD with rank tolerance
 ``rtol * sigma_max``, and RREF pivots below ``rtol * max|entry|`` count as zero. Given its
 canonical form with Phi_d* well conditioned, the nullspace is read off it instead: with
 Phi_d* invertible the FGM has full row rank and Gamma = [-Phi_i; I] (dependent rows, then the
@@ -304,6 +305,8 @@ class SolutionSpace:
 
 #: the canonical form gives the nullspace when cond(Phi_d*) is below this
 CANONICAL_MAX_CONDITION = 1e8
+#: Ruiz iterations of the equilibration before an SVD rank decision (they stop once balanced)
+RUIZ_ITERATIONS = 30
 
 
 def solution_space(
@@ -333,9 +336,9 @@ def solution_space(
         cert = {"tolerance": 0.0, "max_denominator": max_denominator}
         method = "exact"
     else:
-        r, c = equilibrate(fgm.matrix)
         cond = getattr(canonical, "condition_number", None)
         if cond is not None and cond < CANONICAL_MAX_CONDITION:
+            r, c = equilibrate(fgm.matrix)
             gamma = np.zeros((n, canonical.independent.total))
             gamma[fgm.cols.indices(canonical.dependent.names)] = -canonical.phi_i
             gamma[fgm.cols.indices(canonical.independent.names)] = np.eye(canonical.independent.total)
@@ -343,7 +346,8 @@ def solution_space(
             rank = fgm.shape[0]
             cert = {"tolerance": 0.0, "sigma_max": None, "sigma_min_kept": None, "sigma_max_dropped": None,
                     "nullspace": f"canonical form (cond(Phi_d*) {cond:.3g})"}
-        else:
+        else:  # the rank by SVD: Ruiz-balanced, so that soft springs beside stiff ones are not taken for zero
+            r, c = equilibrate(fgm.matrix, iterations=RUIZ_ITERATIONS)
             work, rank, cert = nullspace(r[:, None] * fgm.matrix * c[None, :], rtol=rtol)
             cert["nullspace"] = "SVD"
         backend = _Float(rtol)

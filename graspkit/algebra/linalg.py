@@ -77,15 +77,29 @@ def rref_exact(A, *, ncols: int | None = None):
     return E * A, tuple(p for p in pivots if p < ncols)
 
 
-def equilibrate(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _power_of_two(x: np.ndarray) -> np.ndarray:
+    """2^-round(log2 x) where x > 0, else 1."""
+    return np.where(x > 0, 2.0 ** -np.round(np.log2(np.where(x > 0, x, 1.0))), 1.0)
+
+
+def equilibrate(A: np.ndarray, *, iterations: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Power-of-two row and column scalings (r, c) so that diag(r) A diag(c) has unit max-norm
-    rows and columns (one pass each). Scaling columns keeps every (non-)nullity pattern of the
-    nullspace: a solution y of the scaled system is dphi = c * y."""
+    rows and columns. One iteration scales the columns, then the rows; more run Ruiz's
+    iteration (each row and column divided by the square root of its max-norm, until every one
+    is within a factor 2 of 1), which also balances rows that mix a stiff and a soft block (a
+    rolling grasp's sticking springs beside its joint springs). Scaling columns keeps every
+    (non-)nullity pattern of the nullspace: a solution y of the scaled system is dphi = c * y."""
     absA = np.abs(A)
-    col = absA.max(axis=0)
-    c = np.where(col > 0, 2.0 ** -np.round(np.log2(np.where(col > 0, col, 1.0))), 1.0)
-    row = (absA * c).max(axis=1)
-    r = np.where(row > 0, 2.0 ** -np.round(np.log2(np.where(row > 0, row, 1.0))), 1.0)
+    if iterations <= 1:
+        c = _power_of_two(absA.max(axis=0))
+        return _power_of_two((absA * c).max(axis=1)), c
+    r, c = np.ones(absA.shape[0]), np.ones(absA.shape[1])
+    for _ in range(iterations):
+        B = absA * r[:, None] * c[None, :]
+        rows, cols = B.max(axis=1), B.max(axis=0)
+        if np.all((rows == 0) | ((rows >= 0.5) & (rows <= 2))) and np.all((cols == 0) | ((cols >= 0.5) & (cols <= 2))):
+            break
+        r, c = r * _power_of_two(np.sqrt(rows)), c * _power_of_two(np.sqrt(cols))
     return r, c
 
 

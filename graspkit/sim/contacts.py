@@ -5,7 +5,10 @@ stiffness and preload are K_c's and fc0's (:mod:`graspkit.sim.pairs`). Elliptic 
 iterations and a large friction impedance ratio make the friction stick: MuJoCo's soft friction
 has no position term, so under a held tangential load it creeps (measured on the seed power grasp
 pushed along x: 3e-7 m/s with impratio 10 and 20 noslip iterations, an error of 1e-2 after a
-window of 30 s; none left at 1e7).
+window of 30 s; none left at 1e7). On the Shadow hand's wrapping grasps the creep is proportional
+to 1 / impratio (2.2e-4 N/s of the determined contact forces at 1e7, 2.3e-9 at 1e12) and does not
+change with the noslip iterations (20 to 1000) or the time step; above 1e7 some replays diverge
+there (MuJoCo: bad acceleration at 1e8 and 1e9), so the ratio stays 1e7 and the creep is measured.
 
 MuJoCo's mechanics is the rolling-contact model (:mod:`graspkit.scene.rolling`): contacts
 re-detected every step, friction (and torsion, condim 4) sticking without a spring. For a
@@ -15,15 +18,18 @@ validation reports how far the two models' predictions are apart. The replay's d
 step come from the modes of the grasp with the sticking directions held rigid
 (:class:`~graspkit.sim.modes.ConstrainedModes`).
 
-A run reports the *difference* to a baseline run without the input at the same time step (what
-the reference does by itself cancels). It settles by spring mode's criterion within a window of
-``periods`` of the slowest mode, with a floor: the reference itself keeps moving a little (creep,
-solver tolerance), so a run counts as settled once it moves no more than :data:`DRIFT` times the
-baseline does at the end of its window, and that baseline motion per variable is the replay's
-``resolution`` (errors below it are not resolved). For the rolling model the velocity that must
-die out is its part in the motions sticking allows, and a validation compares what sticking
-determines (:mod:`graspkit.sim.sticking`). A run that does not settle at the coarse step is run
-again at a finer one.
+A run reports the *difference* to a baseline run without the input at the same time step and
+the same simulated time (its state at every step is kept, :mod:`graspkit.sim.track`): what the
+reference does by itself cancels whenever a run ends. It settles by spring mode's criterion
+within a window of ``periods`` of the slowest mode, watching the velocity it adds to the
+baseline's at the same time, with a floor: a run counts as settled once it moves no more than
+:data:`DRIFT` times the baseline does at the end of its window. The creep a run's input adds (how
+fast its difference to the baseline still changes at its end, times its time) comes with it, and
+errors below twice the smaller of that and the baseline's own motion over the window (the
+replay's ``resolution``) are not resolved. For the rolling model the velocity that must die out
+is its part in the motions sticking allows, and a validation compares what sticking determines
+(:mod:`graspkit.sim.sticking`). A run that does not settle at the coarse step is run again at a
+finer one.
 
 Joint and synergy springs and the external wrench are those of spring mode
 (:class:`graspkit.sim.springs.SpringReplay`).
@@ -40,9 +46,10 @@ from ..scene.grasp import Grasp
 from ..scene.rolling import nearest_contact, rotation_between
 from .modes import ConstrainedModes, tangent_stiffness
 from .pairs import contact_pairs_model
-from .settle import Replay
+from .settle import Replay, deviations
 from .springs import SpringReplay
 from .sticking import Determinate, sticking_system
+from .track import CREEP_SPAN, Track
 
 __all__ = ["ContactReplay", "LIMITATIONS"]
 
@@ -57,6 +64,10 @@ LIMITATIONS_ROLLING = (
 )
 #: defaults under which the bundled models agree (see the README's contacts-mode section)
 PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-6, 20
+RESOLUTION = ("replay resolution: runs are compared with the baseline at their own time; MuJoCo's regularized "
+              "friction creeps, and errors below 2 x the smaller of what the reference does by itself over the window "
+              "and the creep a run's input adds by its end (each case's 'creep' line) stay out of the order fit; the "
+              "reference's own, doubled: ")
 #: a run settles once it moves no more than this many times the baseline run after its window
 DRIFT = 2.0
 #: the time step, times 1 / omega of the fastest mode with sticking contacts (the fine one after a
@@ -87,18 +98,14 @@ class ContactReplay(SpringReplay):
         self.periods = float(periods)
         self.window = periods * 2 * np.pi / self.omega_min
         self._baselines: dict[float, Replay] = {}  # the runs without input, by time step
+        self._tracks: dict[float, Track] = {}  # their MuJoCo states at every step
+        self.resolution: dict = {}  # variable -> 2 x what the first baseline moves by itself over the window
+        self._track: Track | None = None  # the running one's
         self.drift = 0.0  # the baseline's own motion after its window: no run can settle below it
-        self.resolution: dict = {}  # variable -> what the baseline moves by itself over the window
         # the rolling model: what sticking determines is compared, the rest reported beside
         self.determinate = Determinate(A, normals, grasp.model.J.shape[1]) if self.rolling else None
         self.retried = 0  # replays run again at the fine step
-        self.notes.append(LIMITATIONS_ROLLING if self.rolling else LIMITATIONS)
-        # where sticking over-constrains the grasp the analysis said so: why a replay disagrees there
-        self.notes.extend(n.removeprefix("contacts: ") for n in grasp.notes if ("sticking" in n and "rank" in n) or "locks" in n)
-        if self.determinate is not None and not self.determinate.trivial:
-            self.notes.append("compared: what sticking determines, the motions it allows and the friction forces that load "
-                              "the grasp (normal forces whole); the rest is the sticking springs' O(1e-6) in the model and "
-                              "creep or solver resolution in MuJoCo, shown per case as 'not determined by sticking'")
+        self.notes.extend(_notes(grasp, self.rolling, self.determinate))
 
     def settings(self) -> str:
         own = f"{self.drift / DRIFT:.1e}" if self._baselines else "measured by the first run"
@@ -121,32 +128,52 @@ class ContactReplay(SpringReplay):
 
     def run(self, *, dw=None, dref=None, progress=None, on_frame=None, frame_every=None) -> Replay:
         """The response to the input, settled by spring mode's criterion within the window: (run
-        with input) - (baseline without, at the same time step), so that what the reference
-        itself does cancels."""
-        baseline = self._baseline_at(self.timestep, progress)
-        out = self._window_run(dw, dref, progress, on_frame, frame_every)
-        if not out.settle.settled:
-            # a larger input can set up an oscillation that the coarse step sustains: this one again, finer
-            coarse = self.timestep
-            self.model.opt.timestep = FINE_STEP_FRACTION / self.omega_max
-            try:
-                baseline = self._baseline_at(self.timestep, progress)
-                out = self._window_run(dw, dref, progress, on_frame, frame_every)
-            finally:
-                self.model.opt.timestep = coarse
-            if not self.retried:
-                self.notes.append(f"replays that did not settle at the time step {coarse:.3g} s ran again at "
-                                  f"{FINE_STEP_FRACTION / self.omega_max:.3g} s (against a baseline at that step)")
-            self.retried += 1
-        outputs = {k: out.outputs[k] - baseline.outputs[k] for k in out.outputs}
-        return Replay(outputs, out.settle)
+        with input) - (baseline without, at the same time step and simulated time), so that what
+        the reference itself does cancels; ``creep`` the creep the input adds (:mod:`graspkit.sim.track`)."""
+        dw = np.zeros_like(self.w0) if dw is None else np.asarray(dw, dtype=float)
+        dref = np.zeros(self.nref) if dref is None else np.asarray(dref, dtype=float)
+        self._baseline_at(self.timestep, progress)
+        out, track = self._window_run(dw, dref, progress, on_frame, frame_every)
+        if out.settle.settled:
+            return self._difference(dw, dref, out, track)
+        # a larger input can set up an oscillation that the coarse step sustains: this one again, finer
+        coarse = self.timestep
+        self.model.opt.timestep = FINE_STEP_FRACTION / self.omega_max
+        try:
+            self._baseline_at(self.timestep, progress)
+            out, track = self._window_run(dw, dref, progress, on_frame, frame_every)
+            result = self._difference(dw, dref, out, track)
+        finally:
+            self.model.opt.timestep = coarse
+        if not self.retried:
+            self.notes.append(f"replays that did not settle at the time step {coarse:.3g} s ran again at "
+                              f"{FINE_STEP_FRACTION / self.omega_max:.3g} s (against a baseline at that step)")
+        self.retried += 1
+        return result
+
+    def _difference(self, dw, dref, out: Replay, track: Track) -> Replay:
+        """The run's outputs less the baseline's at the same time, and the creep the input adds:
+        how fast that difference still changes at the run's end (over CREEP_SPAN of it), times its time."""
+        zero = np.zeros_like(dw), np.zeros_like(dref)
+        base, t = self._tracks[self.timestep], out.settle.time
+        outputs = {k: v - b for (k, v), b in zip(out.outputs.items(), self._outputs_at(base, t, *zero).values())}
+        earlier = (1.0 - CREEP_SPAN) * t
+        run, ref = self._outputs_at(track, earlier, dw, dref), self._outputs_at(base, earlier, *zero)
+        creep = {k: (outputs[k] - (run[k] - ref[k])) / CREEP_SPAN for k in outputs}
+        return Replay(outputs, out.settle, creep)
+
+    def _outputs_at(self, track: Track, t: float, dw, dref) -> dict:
+        """A tracked run's outputs at time ``t``, evaluated as a run's final state is."""
+        track.restore(t, self.timestep)
+        return deviations(self.final_state(dw, dref, {}), self.fc0, self.q_ref)
 
     def _baseline_at(self, step: float, progress) -> Replay:
-        """The run without input at time step ``step`` (once per step). The first one, at the
-        coarse step, sets the settle floor and the replay's resolution."""
+        """The run without input at time step ``step`` (once per step), with its track. The first
+        one, at the coarse step, sets the settle floor and the replay's resolution."""
         if step in self._baselines:
             return self._baselines[step]
-        base = self._baselines[step] = self._window_run(None, None, progress, None, None)
+        base, self._tracks[step] = self._window_run(None, None, progress, None, None)
+        self._baselines[step] = base
         if len(self._baselines) == 1:
             b = base.settle
             self.drift = DRIFT * max(b.velocity_displacement, b.residual_displacement)
@@ -154,9 +181,7 @@ class ContactReplay(SpringReplay):
             if self.determinate is not None and not self.determinate.trivial:
                 drifted = self.determinate(drifted)  # what a validation compares
             self.resolution = {k: DRIFT * float(np.linalg.norm(v)) for k, v in drifted.items()}
-            self.notes.append(f"replay resolution ({DRIFT:g} x what the reference does by itself over the window: creep, "
-                              "solver tolerance; errors below it stay out of the order fit): "
-                              + ", ".join(f"d{k} {v:.1e}" for k, v in self.resolution.items()))
+            self.notes.append(RESOLUTION + ", ".join(f"d{k} {v:.1e}" for k, v in self.resolution.items()))
         return base
 
     def displacement_scale(self, dw, dref) -> float:
@@ -169,20 +194,40 @@ class ContactReplay(SpringReplay):
         """The velocity a run waits for (:func:`graspkit.sim.settle.settle`): for the rolling model
         its part in the motions sticking allows. Motion against sticking is creep, which MuJoCo's
         friction never stops; a validation does not compare it (:mod:`graspkit.sim.sticking`)."""
+        base = self._tracks.get(self.timestep) if self._track is not None else None
+        if base is not None:  # an input run: the velocity it adds to the baseline's at the same time
+            v = v - base.velocity(self.data.time, self.timestep)[self.dofs]
         if self.determinate is None or self.determinate.trivial:
             return v
         return self.determinate.motions @ v
 
+    def evaluate(self, dw, dref):
+        out = super().evaluate(dw, dref)
+        if self._track is not None:
+            self._track.record(self.data.time)  # the state a run that settles now ends in
+        return out
+
+    def final_state(self, dw, dref, state: dict) -> dict:
+        if self._track is not None and (not self._track.times or self._track.times[-1] != self.data.time):
+            self._track.record(self.data.time)  # the end of the window: the state after the last step
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)  # contact forces consistent with the final positions
+        qfrc = np.zeros(m.nv)
+        state = self._state_forces(dw, dref, qfrc)
+        return {**state, "residual": self._residual(qfrc)}
+
     def begin(self) -> None:
         self.reference_residual()  # at rest at the reference, with MuJoCo's contact forces there (the first residual)
 
-    def _window_run(self, dw, dref, progress, on_frame, frame_every) -> Replay:
+    def _window_run(self, dw, dref, progress, on_frame, frame_every) -> tuple[Replay, Track]:
+        """A run within the window, and its track."""
         saved = self.max_time
-        self.max_time = self.window
+        self.max_time, self._track = self.window, Track(self.data)
         try:
-            return SpringReplay.run(self, dw=dw, dref=dref, progress=progress, on_frame=on_frame, frame_every=frame_every)
+            out = SpringReplay.run(self, dw=dw, dref=dref, progress=progress, on_frame=on_frame, frame_every=frame_every)
+            return out, self._track
         finally:
-            self.max_time = saved
+            self.max_time, self._track = saved, None
 
     # --- the model with calibrated contact pairs ----------------------------------------------------
     def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
@@ -211,13 +256,6 @@ class ContactReplay(SpringReplay):
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
         return qfrc[self.dofs] + self.data.qfrc_constraint[self.dofs]
 
-    def final_state(self, dw, dref, state: dict) -> dict:
-        m, d = self.model, self.data
-        mujoco.mj_forward(m, d)  # contact forces consistent with the final positions
-        qfrc = np.zeros(m.nv)
-        state = self._state_forces(dw, dref, qfrc)
-        return {**state, "residual": self._residual(qfrc)}
-
     def reference_residual(self) -> float:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
@@ -229,6 +267,19 @@ class ContactReplay(SpringReplay):
         d.qfrc_applied[:] = qfrc
         mujoco.mj_forward(m, d)
         return float(np.max(np.abs(self._residual(d.qfrc_applied))))
+
+
+def _notes(grasp: Grasp, rolling: bool, determinate) -> list[str]:
+    """What a contacts-mode validation says first: which model it checks, and where the analysis
+    found the grasp over-constrained or a contact on its cone's boundary (why a replay disagrees)."""
+    notes = [LIMITATIONS_ROLLING if rolling else LIMITATIONS]
+    notes += [n.removeprefix("contacts: ") for n in grasp.notes
+              if ("sticking" in n and "rank" in n) or "locks" in n or "cone's boundary" in n or "no normal force" in n]
+    if determinate is not None and not determinate.trivial:
+        notes.append("compared: what sticking determines, the motions it allows and the friction forces that load "
+                     "the grasp (normal forces whole); the rest is the sticking springs' O(1e-6) in the model and "
+                     "creep or solver resolution in MuJoCo, shown per case as 'not determined by sticking'")
+    return notes
 
 
 def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

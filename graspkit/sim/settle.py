@@ -49,6 +49,8 @@ class Replay:
 
     outputs: dict
     settle: Settle
+    #: contacts mode: the creep the input adds by the end of the run, by variable (None elsewhere)
+    creep: dict | None = None
 
 
 class Stepper(Protocol):

@@ -11,10 +11,12 @@ A prediction is negligible when it is below 1e-6 of what that variable reaches f
 unit input (the norm of its rows of the canonical form, times the amplitude): then the relative
 error is None, and the absolute error (the simulated deviation itself) still has an order, so
 that e.g. replaying a kinematic grasp displacement shows dfc = O(a^2). Errors below
-``precision`` times ||pred|| (times the reach, for a negligible prediction), or below the
-replay's own ``resolution`` of the variable (contacts mode: what the reference does by itself
-over the window), are the replay's resolution and stay out of the order fit; a variable whose
-errors are all below it gets order None ("linear to the replay's precision").
+``precision`` times ||pred|| (times the reach, for a negligible prediction), or, in contacts
+mode, below :data:`CREEP` times the smaller of two measures of MuJoCo's creep (what the reference
+does by itself over the window, the replay's ``resolution``, and what the run's input adds by its
+end, :mod:`graspkit.sim.track`), are
+the replay's resolution and stay out of the order fit; a variable whose errors are all below it
+gets order None ("linear to the replay's precision").
 
 Amplitude units: the reference input in its own units (dsigma_r: the synergy's [rad]); dw in units of the grasp's force
 scale (the largest preload component, 1 N without preload) for forces, times the model extent
@@ -49,6 +51,9 @@ NEGLIGIBLE = 1e-6
 SMALL_SHARE = 1e-3
 #: relative errors below this are the replay's resolution (see the module doc)
 PRECISION = 1e-6
+#: contacts mode: errors below this many times the creep a run's input adds (or, if smaller, the
+#: replay's resolution) are not resolved
+CREEP = 2.0
 #: the verdict "wrong" (Validation.disagreements): order below this and relative error above that
 WRONG_ORDER, WRONG_ERROR = 1.5, 1e-3
 #: how a prediction is replayed: spring-mode simulation, MuJoCo's contacts, or exact statics
@@ -79,6 +84,9 @@ class Case:
     undetermined: tuple = ()
     #: variable -> ||pred|| / (amplitude x reach): how far the first order is from vanishing
     share: dict = field(default_factory=dict)
+    #: contacts mode: per amplitude, variable -> the creep the input adds by the run's end
+    #: (:mod:`graspkit.sim.track`)
+    creep: tuple = ()
 
     def to_dict(self) -> dict:
         return {
@@ -92,6 +100,7 @@ class Case:
             "residual": list(self.residual),
             **({"model_difference": self.model_difference} if self.model_difference else {}),
             **({"undetermined": [{v: list(p) for v, p in u.items()} for u in self.undetermined]} if self.undetermined else {}),
+            **({"creep": list(self.creep)} if self.creep else {}),
         }
 
 
@@ -165,6 +174,9 @@ class Validation:
             if c.undetermined:
                 parts = [f"d{v} {p:.1e} predicted, {s:.1e} {replayed}" for v, (p, s) in c.undetermined[-1].items() if max(p, s) > 0]
                 lines.append(f"  not determined by sticking (not compared, amplitude {c.amplitudes[-1]:g}): " + "; ".join(parts))
+            if c.creep:
+                lines.append(f"  creep the input adds by the run's end (amplitude {c.amplitudes[-1]:g}): "
+                             + ", ".join(f"d{v} {e:.1e}" for v, e in c.creep[-1].items() if v in c.order))
         pairs = [(d, c.relative_error[v][-1]) for c in self.cases for v, d in c.model_difference.items()
                  if v != "fc" and d is not None and c.relative_error.get(v) is not None]
         if pairs:
@@ -308,7 +320,7 @@ def validate(
     done = 0
     for label, dw, dsr in cases:
         dw, dsr = np.asarray(dw, float), np.asarray(dsr, float)
-        sims, preds, settled, residual, undetermined = [], [], [], [], []
+        sims, preds, settled, residual, undetermined, creeps = [], [], [], [], [], []
         for a in amplitudes:
             if progress is not None:
                 progress(f"[{done + 1}/{total}] {label} at amplitude {a:g}")
@@ -317,11 +329,14 @@ def validate(
                 on_case(label, a, a * dw, a * dsr, pred)
             out = replay.run(dw=a * dw, dref=a * dsr, progress=progress, on_frame=on_frame, frame_every=frame_every)
             sim = out.outputs
+            creep = out.creep or {}
             if determinate is not None:  # compare what sticking determines; report the rest beside
                 parts = determinate(sim), determinate(pred)
                 undetermined.append({v: (float(np.linalg.norm(pred[v] - parts[1][v])),
                                          float(np.linalg.norm(sim[v] - parts[0][v]))) for v in ("fc", "q", "u")})
                 sim, pred = parts
+                creep = determinate(creep) if creep else creep
+            creeps.append({k: float(np.linalg.norm(v)) for k, v in creep.items()})
             sims.append(sim)
             preds.append(pred)
             settled.append(out.settle.settled)
@@ -338,8 +353,11 @@ def validate(
             negligible = per_unit <= NEGLIGIBLE * reach
             shares[v] = per_unit / reach if reach > 0 else 0.0
             rel[v] = None if negligible else [e / n for e, n in zip(errs, norms)]
-            least = getattr(replay, "resolution", {}).get(v, 0.0)  # contacts mode: what the reference does by itself
-            floor = [max(precision * (reach * a if negligible else n), least) for n, a in zip(norms, amplitudes)]
+            # contacts mode: the smaller of two measures of MuJoCo's creep, the reference's own over
+            # the window and the one the input adds by its run's end (graspkit.sim.track)
+            least = getattr(replay, "resolution", {}).get(v, 0.0)
+            floor = [max(precision * (reach * a if negligible else n), min(least, CREEP * c[v]) if v in c else least)
+                     for n, a, c in zip(norms, amplitudes, creeps)]
             resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
         difference = {}
@@ -350,7 +368,8 @@ def validate(
                 n = float(np.linalg.norm(unit_pred[v]))
                 difference[v] = float(np.linalg.norm(unit_pred[v] - other[v])) / n if n > NEGLIGIBLE else None
         results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,
-                            tuple(sims), tuple(preds), label, ref, difference, tuple(undetermined), shares))
+                            tuple(sims), tuple(preds), label, ref, difference, tuple(undetermined), shares,
+                            tuple(creeps) if any(creeps) else ()))
     notes = tuple(getattr(replay, "notes", ())) + extra_notes
     scale = float(np.max(np.abs(np.concatenate([grasp.model.J.T @ grasp.fc, grasp.model.G @ grasp.fc]))))
     return Validation(mode, tuple(results), replay.reference_residual(), notes, scale)
