@@ -27,7 +27,7 @@ def test_the_rolling_seed_synergy_grasp_agrees_with_mujoco_to_second_order():
             if case.relative_error[var] is not None:
                 assert case.relative_error[var][-1] <= 1e-2, (case.label, var)
                 assert case.order[var] is not None and case.order[var] >= 1.8, (case.label, var, case.order[var])
-    assert "settled when the residual force and the velocity imply displacements below" in replay.settings()
+    assert "settled when the residual force and the velocity the input adds (or its change over" in replay.settings()
 
 
 def test_the_fully_actuated_rolling_seed_settles_at_a_larger_amplitude_too():
@@ -84,6 +84,24 @@ def test_the_rolling_tripod_agrees_on_what_sticking_determines():
     # an input adds creep, measured over its run's end (it bounds the runs that do not settle)
     pushed = replay.run(dw=1e-3 * np.asarray(unit_cases(grasp)[5][1]))
     assert pushed.settle.settled and np.linalg.norm(pushed.creep["fc"]) > 0
+
+
+def test_the_shadow_hands_fingertip_grasp_agrees_with_mujoco_to_second_order():
+    """Three contacts, one per finger link chain, all inside their cones: sticking determines
+    every friction force. Its inputs keep up a steady creep in MuJoCo; the replays settle into it
+    and report it, and agree to second order above it. Two of its eight unit inputs (the pinch
+    synergy and the moment about z; the whole validation takes about a minute)."""
+    grasp = load_grasp(MODELS / "shadow_hand_pinch_rolling.toml", progress=lambda s: None)
+    assert not any("cone's boundary" in n or "no normal force" in n or "indeterminate" in n for n in grasp.notes)
+    replay = ContactReplay(grasp)
+    cases = [c for c in unit_cases(grasp) if c[0] in ("dsigma_r[1]", "dw[5]")]
+    v = validate(grasp, mode="contacts", replay=replay, cases=cases)
+    assert v.all_settled and not v.disagreements()
+    for case in v.cases:
+        assert case.creep and case.creep[-1]["u"] > 0
+        for var in ("fc", "u"):
+            assert case.relative_error[var][-1] <= 1e-2, (case.label, var)
+            assert case.order[var] is not None and case.order[var] >= 1.8, (case.label, var, case.order[var])
 
 
 def test_a_track_gives_back_the_state_of_any_recorded_step():

@@ -70,6 +70,9 @@ RESOLUTION = ("replay resolution: runs are compared with the baseline at their o
               "reference's own, doubled: ")
 #: a run settles once it moves no more than this many times the baseline run after its window
 DRIFT = 2.0
+#: a run has settled into a steady creep once the velocity it adds changes by less than the
+#: settle tolerance over both of these spans [1 / omega_min] (incommensurate: no mode's period fits both)
+STEADY = (1.0, 0.618)
 #: the time step, times 1 / omega of the fastest mode with sticking contacts (the fine one after a
 #: replay that did not settle)
 STEP_FRACTION, FINE_STEP_FRACTION = 0.1, 0.02
@@ -108,13 +111,7 @@ class ContactReplay(SpringReplay):
         self.notes.extend(_notes(grasp, self.rolling, self.determinate))
 
     def settings(self) -> str:
-        own = f"{self.drift / DRIFT:.1e}" if self._baselines else "measured by the first run"
-        return (f"mode contacts ({'rolling' if self.rolling else 'material-point'} model), settled when the residual "
-                f"force and the velocity imply displacements below {self.tolerance:g} of the input's or {DRIFT:g} x the "
-                f"baseline's own after its window ({own}), whichever is larger, within "
-                f"{self.periods:g} periods of the slowest mode ({self.window:.3g} s), time step {self.timestep:g} s, noslip "
-                f"iterations {self.noslip}, slowest/fastest mode {self.omega_min:.3g}/{self.omega_max:.3g} rad/s "
-                "(sticking contacts)")
+        return _settings(self)
 
     def _damping_and_step(self) -> None:
         """MuJoCo's mechanics: normal springs, sticking friction (:class:`ConstrainedModes`)."""
@@ -191,15 +188,26 @@ class ContactReplay(SpringReplay):
         return max(super().displacement_scale(dw, dref), self.drift / self.tolerance)
 
     def settling_velocity(self, v: np.ndarray) -> np.ndarray:
-        """The velocity a run waits for (:func:`graspkit.sim.settle.settle`): for the rolling model
-        its part in the motions sticking allows. Motion against sticking is creep, which MuJoCo's
-        friction never stops; a validation does not compare it (:mod:`graspkit.sim.sticking`)."""
+        """The velocity a run waits for (:func:`graspkit.sim.settle.settle`): the one its input adds
+        to the baseline's at the same time, or, once smaller, how much that still changes over the
+        :data:`STEADY` spans (a steady creep: its effect is the run's ``creep``); for the rolling
+        model the part in the motions sticking allows (motion against sticking is creep, which a
+        validation does not compare, :mod:`graspkit.sim.sticking`)."""
         base = self._tracks.get(self.timestep) if self._track is not None else None
-        if base is not None:  # an input run: the velocity it adds to the baseline's at the same time
-            v = v - base.velocity(self.data.time, self.timestep)[self.dofs]
-        if self.determinate is None or self.determinate.trivial:
-            return v
-        return self.determinate.motions @ v
+        if base is None:
+            return self._allowed(v)
+        t, step = self.data.time, self.timestep
+        added = self._allowed(v - base.velocity(t, step)[self.dofs])  # what the input adds to the baseline's
+        if t < STEADY[0] / self.omega_min:
+            return added
+        # or how much that still changes: a steady creep, which MuJoCo's friction keeps up under a load
+        change = [added - self._allowed(self._track.velocity(t - s / self.omega_min, step)[self.dofs]
+                                        - base.velocity(t - s / self.omega_min, step)[self.dofs]) for s in STEADY]
+        change = np.maximum(*np.abs(change))
+        return change if np.max(change) < np.max(np.abs(added)) else added
+
+    def _allowed(self, v: np.ndarray) -> np.ndarray:
+        return v if self.determinate is None or self.determinate.trivial else self.determinate.motions @ v
 
     def evaluate(self, dw, dref):
         out = super().evaluate(dw, dref)
@@ -267,6 +275,18 @@ class ContactReplay(SpringReplay):
         d.qfrc_applied[:] = qfrc
         mujoco.mj_forward(m, d)
         return float(np.max(np.abs(self._residual(d.qfrc_applied))))
+
+
+def _settings(r: ContactReplay) -> str:
+    """The settings line of a contacts-mode replay."""
+    own = f"{r.drift / DRIFT:.1e}" if r._baselines else "measured by the first run"
+    return (f"mode contacts ({'rolling' if r.rolling else 'material-point'} model), settled when the residual "
+            f"force and the velocity the input adds (or its change over {STEADY[0]:g} and {STEADY[1]:g} time "
+            f"constants of the slowest mode: a steady creep) imply displacements below {r.tolerance:g} of the "
+            f"input's or {DRIFT:g} x the baseline's own after its window ({own}), whichever is larger, within "
+            f"{r.periods:g} periods of the slowest mode ({r.window:.3g} s), time step {r.timestep:g} s, noslip "
+            f"iterations {r.noslip}, slowest/fastest mode {r.omega_min:.3g}/{r.omega_max:.3g} rad/s "
+            "(sticking contacts)")
 
 
 def _notes(grasp: Grasp, rolling: bool, determinate) -> list[str]:

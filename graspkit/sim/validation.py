@@ -14,9 +14,8 @@ that e.g. replaying a kinematic grasp displacement shows dfc = O(a^2). Errors be
 ``precision`` times ||pred|| (times the reach, for a negligible prediction), or, in contacts
 mode, below :data:`CREEP` times the smaller of two measures of MuJoCo's creep (what the reference
 does by itself over the window, the replay's ``resolution``, and what the run's input adds by its
-end, :mod:`graspkit.sim.track`), are
-the replay's resolution and stay out of the order fit; a variable whose errors are all below it
-gets order None ("linear to the replay's precision").
+end, :mod:`graspkit.sim.track`), are the replay's resolution and stay out of the order fit; a
+variable whose errors are all below it gets order None ("linear to the replay's precision").
 
 Amplitude units: the reference input in its own units (dsigma_r: the synergy's [rad]); dw in units of the grasp's force
 scale (the largest preload component, 1 N without preload) for forces, times the model extent
