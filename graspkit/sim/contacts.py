@@ -73,6 +73,7 @@ DRIFT = 2.0
 #: a run has settled into a steady creep once the velocity it adds changes by less than the
 #: settle tolerance over both of these spans [1 / omega_min] (incommensurate: no mode's period fits both)
 STEADY = (1.0, 0.618)
+STEADY_EVERY = 16  # steps between those checks (each costs four velocity look-ups)
 #: the time step, times 1 / omega of the fastest mode with sticking contacts (the fine one after a
 #: replay that did not settle)
 STEP_FRACTION, FINE_STEP_FRACTION = 0.1, 0.02
@@ -198,7 +199,7 @@ class ContactReplay(SpringReplay):
             return self._allowed(v)
         t, step = self.data.time, self.timestep
         added = self._allowed(v - base.velocity(t, step)[self.dofs])  # what the input adds to the baseline's
-        if t < STEADY[0] / self.omega_min:
+        if t < STEADY[0] / self.omega_min or len(self._track) % STEADY_EVERY:
             return added
         # or how much that still changes: a steady creep, which MuJoCo's friction keeps up under a load
         change = [added - self._allowed(self._track.velocity(t - s / self.omega_min, step)[self.dofs]

@@ -13,6 +13,8 @@ and the time step). A run's track serves :class:`graspkit.sim.contacts.ContactRe
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 __all__ = ["Track", "CREEP_SPAN"]
@@ -37,7 +39,7 @@ class Track:
 
     def _at(self, t: float, step: float) -> tuple:
         """The last state recorded at or before ``t`` (to half a time step ``step``)."""
-        k = int(np.searchsorted(self.times, t + 0.5 * step, side="right")) - 1
+        k = bisect.bisect_right(self.times, t + 0.5 * step) - 1  # the list grows while a run records
         return self.states[min(max(k, 0), len(self.states) - 1)]
 
     def restore(self, t: float, step: float) -> None:
