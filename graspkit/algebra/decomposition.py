@@ -18,8 +18,8 @@ themselves would compare the rounding of different RREFs), by exact RREF otherwi
 
 In floating point the FGM is first equilibrated (power-of-two row and column scaling, which
 keeps every nullity pattern; balanced by Ruiz's iteration before an SVD), its nullspace taken by
-SVD with rank tolerance
-``rtol * sigma_max``, and RREF pivots below ``rtol * max|entry|`` count as zero. Given its
+SVD with rank tolerance ``rtol * sigma_max``, and RREF pivots below ``rtol * max|entry|`` count
+as zero. Given its
 canonical form with Phi_d* well conditioned, the nullspace is read off it instead: with
 Phi_d* invertible the FGM has full row rank and Gamma = [-Phi_i; I] (dependent rows, then the
 inputs) is a basis, orthonormalized by QR in the equilibrated coordinates, which exploits the

@@ -25,14 +25,14 @@ CREEP_SPAN = 0.02
 
 class Track:
     """The states (time, qpos, qvel, qfrc_applied, qacc_warmstart) of a run on ``data``, one per
-    :meth:`record` call (a replay's ``on_frame``), in time order."""
+    :meth:`record` call (every step of a contacts-mode run), in time order."""
 
     def __init__(self, data):
         self.data = data
         self.times: list[float] = []
         self.states: list[tuple] = []
 
-    def record(self, t: float, replay=None, state=None) -> None:
+    def record(self, t: float) -> None:
         d = self.data
         self.times.append(float(t))
         self.states.append((d.time, d.qpos.copy(), d.qvel.copy(), d.qfrc_applied.copy(), d.qacc_warmstart.copy()))
