@@ -154,7 +154,8 @@ class ContactReplay(SpringReplay):
         how fast that difference still changes at the run's end (over CREEP_SPAN of it), times its time."""
         zero = np.zeros_like(dw), np.zeros_like(dref)
         base, t = self._tracks[self.timestep], out.settle.time
-        outputs = {k: v - b for (k, v), b in zip(out.outputs.items(), self._outputs_at(base, t, *zero).values())}
+        same_time = self._outputs_at(base, t, *zero)
+        outputs = {k: v - same_time[k] for k, v in out.outputs.items()}
         earlier = (1.0 - CREEP_SPAN) * t
         run, ref = self._outputs_at(track, earlier, dw, dref), self._outputs_at(base, earlier, *zero)
         creep = {k: (outputs[k] - (run[k] - ref[k])) / CREEP_SPAN for k in outputs}
