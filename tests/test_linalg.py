@@ -1,11 +1,13 @@
-"""The float RREF (with tolerance) against sympy's exact RREF, and the limited-pivot form."""
+"""The float RREF (with tolerance) against sympy's exact RREF and against plain Gauss-Jordan
+elimination, the limited-pivot form, and the small LAPACK helpers against their definitions."""
 
 import numpy as np
 import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from graspkit.algebra.linalg import equilibrate, rref, rref_exact
+from graspkit.algebra.linalg import column_scaling, equilibrate, orthonormal_basis, rref, rref_exact
+from graspkit.algebra.presentation import normalized_condition
 
 
 @settings(max_examples=60, deadline=None)
@@ -69,3 +71,94 @@ def test_ruiz_equilibration_balances_every_row_and_column_by_powers_of_two(m, n,
     B = np.abs(A) * r[:, None] * c[None, :]
     assert np.all((B.max(axis=1) >= 0.5) & (B.max(axis=1) <= 2)) and np.all((B.max(axis=0) >= 0.5) & (B.max(axis=0) <= 2))
 
+
+
+def _gauss_jordan(A: np.ndarray, tol: float, ncols: int):
+    """Textbook Gauss-Jordan elimination with partial pivoting, one column at a time (the
+    reference for rref's LU path)."""
+    R = np.array(A, dtype=float)
+    pivots, row = [], 0
+    for col in range(ncols):
+        if row == R.shape[0]:
+            break
+        k = row + int(np.abs(R[row:, col]).argmax())
+        if abs(R[k, col]) <= tol:
+            R[row:, col] = 0.0
+            continue
+        R[[row, k]] = R[[k, row]]
+        R[row] /= R[row, col]
+        for i in range(R.shape[0]):
+            if i != row:
+                R[i] -= R[i, col] * R[row]
+        pivots.append(col)
+        row += 1
+    return R, tuple(pivots)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.integers(1, 12),
+       st.sampled_from(["generic", "dependent rows", "zero columns", "zero row", "integers"]))
+def test_rref_matches_gauss_jordan_elimination(seed, m, b, kind):
+    """rref([X | I], ncols) pivots where elimination column by column does, with the same rows
+    (the LU path for the leading pivots, the column loop for the rest)."""
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(m, b)) * 10.0 ** rng.uniform(-3, 3)
+    if kind == "dependent rows" and m > 1:
+        X[-1] = 2.0 * X[0] - X[m // 2]
+    elif kind == "zero columns":
+        X[:, rng.integers(0, b, size=max(1, b // 2))] = 0.0
+    elif kind == "zero row":
+        X[rng.integers(0, m)] = 0.0
+    elif kind == "integers":
+        X = np.round(X / np.abs(X).max() * 3)
+    A = np.hstack([X, np.eye(m)])
+    tol = 1e-9 * max(float(np.abs(X).max()), 1e-300)
+    R, piv = rref(A, tol=tol, ncols=b)
+    Rg, pg = _gauss_jordan(A, tol, b)
+    assert piv == pg
+    scale = max(1.0, float(np.abs(Rg).max()))
+    np.testing.assert_allclose(R[: len(piv)], Rg[: len(piv)], atol=1e-10 * scale)
+    assert np.all(R[len(piv) :, :b] == 0.0)
+    E = R[len(piv) :, b:]  # the rows without a pivot: row operations that annihilate X
+    np.testing.assert_allclose(E @ X, 0.0, atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))
+    assert np.linalg.matrix_rank(R[:, b:]) == m  # the row operations stay invertible
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_column_scaling_is_the_nearest_power_of_two(seed):
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(4, 6)) * 10.0 ** rng.uniform(-200, 200, size=(4, 6))
+    A[:, 0] = 0.0
+    c = column_scaling(A)
+    size = np.abs(A).max(axis=0)
+    assert c[0] == 1.0
+    assert np.all(np.log2(c) == np.round(np.log2(c)))
+    np.testing.assert_array_equal(c[1:], 2.0 ** -np.round(np.log2(size[1:])))
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 30), st.integers(0, 6))
+def test_orthonormal_basis_spans_the_columns(seed, n, k):
+    rng = np.random.default_rng(seed)
+    k = min(k, n)
+    A = rng.normal(size=(n, k)) * 10.0 ** rng.uniform(-5, 5, size=k)
+    Q = orthonormal_basis(A)
+    assert Q.shape == (n, k)
+    np.testing.assert_allclose(Q.T @ Q, np.eye(k), atol=1e-12)
+    np.testing.assert_allclose(Q @ (Q.T @ A), A, atol=1e-10 * max(1.0, float(np.abs(A).max(initial=0.0))))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 5), st.floats(-9, -1))
+def test_normalized_condition_is_cond_of_the_unit_columns(seed, d, gap):
+    rng = np.random.default_rng(seed)
+    B = rng.normal(size=(12, d)) * 10.0 ** rng.uniform(-6, 6, size=d)
+    if d > 1:  # two nearly parallel columns
+        B[:, 1] = B[:, 0] * 3.0 + 10.0**gap * np.abs(B[:, 0]).max() * rng.normal(size=12)
+    s = np.linalg.svd(B / np.linalg.norm(B, axis=0), compute_uv=False)
+    assert np.isclose(normalized_condition(B), s[0] / s[-1], rtol=1e-5)
+    B[0, -1] = np.nan
+    assert normalized_condition(B) == np.inf
+    B[:, -1] = 0.0
+    assert normalized_condition(B) == np.inf

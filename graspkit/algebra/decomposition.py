@@ -34,12 +34,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
+from scipy.linalg import lapack
 
 from ..errors import InputError
 from ..model.actuation import Actuation
 from ..model.layout import BlockLayout
 from .fgm import FGM
-from .linalg import DEFAULT_RTOL, equilibrate, nullspace, nullspace_exact, rationalize, rref, rref_exact
+from .linalg import (
+    DEFAULT_RTOL,
+    column_scaling,
+    equilibrate,
+    nullspace,
+    nullspace_exact,
+    orthonormal_basis,
+    rationalize,
+    rref,
+    rref_exact,
+)
 from .presentation import present
 
 __all__ = ["Task", "TASKS", "tasks_for", "Subspace", "SolutionSpace", "Decomposition", "solution_space", "decompose"]
@@ -135,26 +146,37 @@ class _Float:
         normalized coefficient matrix (the stacked bases themselves carry the rounding of every
         RREF before them)."""
         C = np.hstack(coefficients) if coefficients else np.zeros((k, 0))
-        norms = np.linalg.norm(C, axis=0)
-        C = C[:, norms > 0] / norms[norms > 0]
-        if C.shape[1] == 0:
+        norms = np.sqrt(np.einsum("ij,ij->j", C, C))
+        kept = norms > 0
+        if not kept.any():
             return np.eye(k)
-        U, s, _ = np.linalg.svd(C, full_matrices=True)
-        rank = int(np.sum(s > self.rtol * s[0]))
+        U, s, _, info = lapack.dgesdd(C[:, kept] / norms[kept], compute_uv=1, full_matrices=1)
+        if info:  # pragma: no cover - gesdd did not converge
+            U, s, _ = np.linalg.svd(C[:, kept] / norms[kept], full_matrices=True)
+        rank = int(np.count_nonzero(s > self.rtol * s[0]))
         return U[:, rank:]
 
     eye = staticmethod(np.eye)
     hstack = staticmethod(lambda parts, n: np.hstack(parts) if parts else np.zeros((n, 0)))
     rows = staticmethod(lambda B, idx: B[idx, :])
-    cols = staticmethod(lambda B, idx: B[:, list(idx)])
     ncols = staticmethod(lambda B: B.shape[1])
     to_float = staticmethod(lambda B: np.asarray(B, dtype=float))
 
     @staticmethod
-    def set_rows_zero(B, idx):
-        B = np.array(B)
-        B[idx, :] = 0.0
-        return B
+    def augmented(X):
+        """[X | I] for the RREF that also returns the row operations."""
+        k, nb = X.shape
+        A = np.zeros((k, nb + k))
+        A[:, :nb] = X
+        A.flat[nb :: nb + k + 1] = 1.0  # the identity's diagonal
+        return A
+
+    @staticmethod
+    def restricted(B, C, idx):
+        """B C with the rows ``idx`` set to exact zeros (the product is a new array)."""
+        out = B @ C
+        out[idx, :] = 0.0
+        return out
 
 
 class _Exact:
@@ -189,10 +211,15 @@ class _Exact:
         return sympy.eye(k).extract(list(range(k)), [p - m for p in piv if p >= m])
 
     rows = staticmethod(lambda B, idx: B.extract([int(i) for i in idx], list(range(B.cols))))
-    cols = staticmethod(lambda B, idx: B.extract(list(range(B.rows)), [int(i) for i in idx]))
     ncols = staticmethod(lambda B: B.cols)
     to_float = staticmethod(lambda B: np.array(B.tolist(), dtype=float).reshape(B.rows, B.cols))
-    set_rows_zero = staticmethod(lambda B, idx: B)
+    @staticmethod
+    def augmented(X):
+        import sympy
+
+        return X.row_join(sympy.eye(X.rows))
+
+    restricted = staticmethod(lambda B, C, idx: B @ C)  # exact: the rows idx are zero already
 
 
 @dataclass(frozen=True)
@@ -236,20 +263,27 @@ class SolutionSpace:
         """RREF method (eqs. 24-26): the part of span(B) where the group's variables vanish.
         Returns (its basis B C, the coefficients C in terms of B's columns)."""
         be = self._backend
-        idx = self.layout.indices(group)
+        idx = self._indices(group)
         k = be.ncols(B)
         if k == 0 or idx.size == 0:
             return B, be.eye(k)
         gb_t = be.rows(B, idx).T
-        R, piv = be.rref(be.hstack([gb_t, be.eye(k)], k), ncols=idx.size, scale=be.scale(B))
-        rho = len(piv)
-        C = be.cols(R[:, idx.size :].T, range(rho, k))
-        return be.set_rows_zero(B @ C, idx), C
+        R, piv = be.rref(be.augmented(gb_t), ncols=idx.size, scale=be.scale(B))
+        C = R[len(piv) :, idx.size :].T  # the row operations of the rows without a pivot
+        return be.restricted(B, C, idx), C
+
+    def _indices(self, names: tuple[str, ...]) -> np.ndarray:
+        known = self._cache.setdefault("indices", {})  # by variable names, beside the bases by Z
+        if names not in known:
+            known[names] = self.layout.indices(names)
+        return known[names]
 
     def zero_space(self, zero: Iterable[str]):
         """Basis (in work coordinates) of {Z = 0}, one RREF per variable (recursive use); the
         bases of the prefixes are kept, since the tasks of Sec. 4.1 share them."""
-        names = self._check_names(zero, "zero")
+        return self._zero_space(self._check_names(zero, "zero"))
+
+    def _zero_space(self, names: tuple[str, ...]):
         cache = self._cache
         B, done = self._work, ()
         for name in names:
@@ -264,11 +298,11 @@ class SolutionSpace:
         zero = self._check_names(zero, f"task {name!r}")
         nonzero = self._check_names(nonzero, f"task {name!r}")
         be = self._backend
-        BZ = self.zero_space(zero)
+        BZ = self._zero_space(zero)
         k = be.ncols(BZ)
         if nonzero and k:
             for n in nonzero:  # {Z = 0, n = 0}, shared with other tasks
-                self.zero_space(zero + (n,))
+                self._zero_space(zero + (n,))
             coefficients = [self._cache[zero + (n,)][1] for n in nonzero]  # in terms of BZ's columns
             complement = BZ @ be.complement(coefficients, k)
         else:
@@ -338,11 +372,11 @@ def solution_space(
     else:
         cond = getattr(canonical, "condition_number", None)
         if cond is not None and cond < CANONICAL_MAX_CONDITION:
-            r, c = equilibrate(fgm.matrix)
+            c = column_scaling(fgm.matrix)
             gamma = np.zeros((n, canonical.independent.total))
             gamma[fgm.cols.indices(canonical.dependent.names)] = -canonical.phi_i
             gamma[fgm.cols.indices(canonical.independent.names)] = np.eye(canonical.independent.total)
-            work, _ = np.linalg.qr(gamma / c[:, None])
+            work = orthonormal_basis(gamma / c[:, None])
             rank = fgm.shape[0]
             cert = {"tolerance": 0.0, "sigma_max": None, "sigma_min_kept": None, "sigma_max_dropped": None,
                     "nullspace": f"canonical form (cond(Phi_d*) {cond:.3g})"}

@@ -10,12 +10,15 @@ from __future__ import annotations
 from fractions import Fraction
 
 import numpy as np
+from scipy.linalg import lapack
 
 __all__ = [
     "DEFAULT_RTOL",
     "rref",
     "rref_exact",
     "equilibrate",
+    "column_scaling",
+    "orthonormal_basis",
     "nullspace",
     "rationalize",
     "nullspace_exact",
@@ -32,12 +35,47 @@ def rref(A: np.ndarray, *, tol: float, ncols: int | None = None) -> tuple[np.nda
     ``rref([X | I], ncols=X.shape[1])`` also returns the row operations applied to X. An entry
     of magnitude <= ``tol`` cannot be a pivot, and a column without a pivot is zeroed below the
     pivot rows. Returns (R, pivot columns).
+
+    The leading columns that each have a pivot (all of them, in the common case) are eliminated
+    at once by an LU factorization with the same partial pivoting (LAPACK getrf: the same
+    pivots, the same rows) and two triangular solves; the rest column by column.
     """
     R = np.array(A, dtype=float)
     m, n = R.shape
     ncols = n if ncols is None else ncols
-    pivots: list[int] = []
-    row, col = 0, 0
+    done = _eliminate_by_lu(R, min(m, ncols), ncols, tol) if min(m, ncols) else 0
+    return _rref_by_columns(R, tol, ncols, done)
+
+
+def _eliminate_by_lu(R: np.ndarray, r: int, ncols: int, tol: float) -> int:
+    """Gauss-Jordan elimination of R (in place) in its first j columns, j the number of leading
+    pivots above ``tol`` of P R[:, :ncols] = L U (partial pivoting picks the same pivots the
+    elimination would); returns j. With P R = [T; S] split after j rows and L's first j columns
+    [L1; L2]: the pivot rows become U11^-1 L1^-1 T and the rows below S - L2 L1^-1 T."""
+    lu, ipiv, _ = lapack.dgetrf(R[:, :ncols])
+    small = np.abs(lu.diagonal()[:r]) <= tol
+    j = int(small.argmax()) if small.any() else r
+    if j == 0:
+        return 0
+    perm = list(range(R.shape[0]))
+    for i, p in enumerate(ipiv[:r].tolist()):  # LAPACK's row interchanges, in order
+        perm[i], perm[p] = perm[p], perm[i]
+    PR = R[perm]
+    Y = lapack.dtrtrs(lu[:j, :j], PR[:j], lower=1, unitdiag=1)[0]
+    R[:j] = lapack.dtrtrs(lu[:j, :j], Y, lower=0)[0]
+    R[:j, :j] = np.eye(j)  # the pivot columns exactly, as the elimination clears them
+    if R.shape[0] > j:
+        R[j:] = PR[j:] - lu[j:, :j] @ Y
+        R[j:, :j] = 0.0
+    return j
+
+
+def _rref_by_columns(R: np.ndarray, tol: float, ncols: int, start: int = 0) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Gauss-Jordan elimination of R in place, one pivot column at a time, from its first
+    ``start`` columns already eliminated (pivots on the diagonal)."""
+    m = R.shape[0]
+    pivots: list[int] = list(range(start))
+    row, col = start, start
     while row < m and col < ncols:
         # jump to the next column with a pivot: the columns passed over are zero below ``row``
         # (to tol) and are zeroed there, as a column-by-column sweep would; one scan per pivot
@@ -78,8 +116,29 @@ def rref_exact(A, *, ncols: int | None = None):
 
 
 def _power_of_two(x: np.ndarray) -> np.ndarray:
-    """2^-round(log2 x) where x > 0, else 1."""
-    return np.where(x > 0, 2.0 ** -np.round(np.log2(np.where(x > 0, x, 1.0))), 1.0)
+    """2^-round(log2 x) where x > 0, else 1: with x = m 2^e, m in [0.5, 1), round(log2 x) is e
+    when m >= 2^-1/2 and e - 1 below."""
+    m, e = np.frexp(x)
+    return np.where(x > 0, np.ldexp(1.0, np.where(m >= _HALF_OCTAVE, -e, 1 - e)), 1.0)
+
+
+_HALF_OCTAVE = 2.0**-0.5
+
+
+def column_scaling(A: np.ndarray) -> np.ndarray:
+    """The column half of :func:`equilibrate` with one iteration: powers of two giving each
+    column of A unit max-norm (1 for a zero column)."""
+    return _power_of_two(np.abs(A).max(axis=0))
+
+
+def orthonormal_basis(A: np.ndarray) -> np.ndarray:
+    """Q of A = Q R (A of shape (n, k), n >= k): orthonormal columns spanning A's when A has
+    full column rank (LAPACK geqrf and orgqr, without numpy.linalg.qr's per-call checks)."""
+    n, k = A.shape
+    if k == 0:
+        return np.zeros((n, 0))
+    qr, tau, _, _ = lapack.dgeqrf(A)
+    return lapack.dorgqr(qr[:, :k], tau)[0]
 
 
 def equilibrate(A: np.ndarray, *, iterations: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -91,7 +150,7 @@ def equilibrate(A: np.ndarray, *, iterations: int = 1) -> tuple[np.ndarray, np.n
     (non-)nullity pattern of the nullspace: a solution y of the scaled system is dphi = c * y."""
     absA = np.abs(A)
     if iterations <= 1:
-        c = _power_of_two(absA.max(axis=0))
+        c = column_scaling(A)
         return _power_of_two((absA * c).max(axis=1)), c
     r, c = np.ones(absA.shape[0]), np.ones(absA.shape[1])
     for _ in range(iterations):

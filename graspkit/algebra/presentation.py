@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+from scipy.linalg import lapack
 
 from .linalg import rref
 
@@ -36,6 +37,8 @@ def present(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
     d = V.shape[1]
     if d == 0:
         return V, 1.0, "empty"
+    if d == 1:
+        return _present_vector(V, idx)
     block = V[idx].T
     # pivots at rounding-noise level would scale a vector by ~1e12: they are not pivots
     tol = PRESENT_RTOL * max(float(np.max(np.abs(block))), 1e-300)
@@ -48,21 +51,40 @@ def present(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
     if not condition <= PRESENT_MAX_CONDITION:
         out, form = np.linalg.qr(V / np.linalg.norm(V, axis=0))[0], "orthonormal"
         condition = normalized_condition(out)
-    scale = np.max(np.abs(out), axis=0, keepdims=True)  # each vector against its own size
-    out[np.abs(out) < 1e-13 * np.maximum(scale, 1e-300)] = 0.0
-    return out, condition, form
+    return _clean(out), condition, form
+
+
+def _clean(out: np.ndarray) -> np.ndarray:
+    """``out`` with entries below 1e-13 of their vector's largest set to exact zeros."""
+    size = np.abs(out)
+    out[size < 1e-13 * np.maximum(size.max(axis=0), 1e-300)] = 0.0
+    return out
+
+
+def _present_vector(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
+    """:func:`present` of one vector: the echelon form divides it by its first lead entry above
+    the tolerance (none: the vector as it is); one non-zero vector is perfectly conditioned."""
+    lead = V[idx, 0]
+    size = np.abs(lead)
+    above = np.flatnonzero(size > PRESENT_RTOL * max(float(size.max()), 1e-300))
+    out = V / lead[above[0]] if above.size else V.copy()
+    return _clean(out), normalized_condition(out), "echelon"
 
 
 def normalized_condition(B: np.ndarray) -> float:
     """cond(B) after scaling every column to unit norm (1 for an orthonormal basis)."""
-    norms = np.linalg.norm(B, axis=0)
-    if not np.all(np.isfinite(B)) or np.any(norms == 0):
+    if B.shape[1] == 1:  # one column: 1 unless it is zero or not finite
+        norm = float(np.sqrt(B[:, 0] @ B[:, 0]))
+        return 1.0 if 0 < norm < np.inf else float("inf")
+    gram = B.T @ B  # d x d, d small; its diagonal is inf or nan where a column is not finite
+    sq = gram.diagonal()
+    if not np.all((sq > 0) & (sq < np.inf)):
         return float("inf")
-    Bn = B / norms
-    lam = np.linalg.eigvalsh(Bn.T @ Bn)  # the Gram matrix: d x d, d small
+    inv = 1.0 / np.sqrt(sq)
+    lam = lapack.dsyev(gram * inv[:, None] * inv[None, :], compute_v=0)[0]  # ascending
     if lam[0] > 1e-8 * lam[-1]:  # resolved this way to ~1e-8 relative
         return float(np.sqrt(lam[-1] / lam[0]))
-    s = np.linalg.svd(Bn, compute_uv=False)
+    s = np.linalg.svd(B * inv, compute_uv=False)
     return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
 
 
