@@ -14,7 +14,6 @@ compliant joints alone. Phi_d* is factorized (LU), never inverted explicitly.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -171,14 +170,14 @@ def canonical_form(fgm: FGM, *, inputs=None) -> CanonicalForm:
     dependent, independent = split_columns(fgm, inputs)
     phi_d = fgm.columns(dependent.names)
     phi_i_star = fgm.columns(independent.names)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-        lu, piv = scipy.linalg.lu_factor(phi_d, check_finite=False)
-    anorm = np.linalg.norm(phi_d, 1)
-    rcond, _ = scipy.linalg.lapack.dgecon(lu, anorm, norm="1")
+    # LAPACK directly (getrf, gecon, getrs): scipy.linalg's wrappers add checks that cost more
+    # than the factorization at this size; a singular Phi_d* is caught by its condition below
+    lu, piv, info = scipy.linalg.lapack.dgetrf(phi_d)
+    anorm = float(np.abs(phi_d).sum(axis=0).max(initial=0.0))  # the 1-norm
+    rcond = scipy.linalg.lapack.dgecon(lu, anorm, norm="1")[0] if info == 0 else 0.0
     if not rcond > SINGULAR_RCOND:
         raise singularity_diagnosis(phi_d, dependent, fgm.rows, inputs)
-    phi_i = scipy.linalg.lu_solve((lu, piv), phi_i_star, check_finite=False)
+    phi_i = scipy.linalg.lapack.dgetrs(lu, piv, phi_i_star)[0]
     phi_i.setflags(write=False)
     return CanonicalForm(
         phi_i=phi_i,
