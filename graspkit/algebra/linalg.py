@@ -43,6 +43,15 @@ def rref(A: np.ndarray, *, tol: float, ncols: int | None = None) -> tuple[np.nda
     R = np.array(A, dtype=float)
     m, n = R.shape
     ncols = n if ncols is None else ncols
+    if m == 1 and ncols:  # one row: its first entry above tol is the pivot
+        above = np.flatnonzero(np.abs(R[0, :ncols]) > tol)
+        if not above.size:
+            R[0, :ncols] = 0.0
+            return R, ()
+        col = int(above[0])
+        R[0] /= R[0, col]
+        R[0, :col], R[0, col] = 0.0, 1.0
+        return R, (col,)
     done = _eliminate_by_lu(R, min(m, ncols), ncols, tol) if min(m, ncols) else 0
     return _rref_by_columns(R, tol, ncols, done)
 

@@ -19,6 +19,7 @@ detaches. Welded (complete) contacts transmit any wrench: their margin is +inf.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -58,29 +59,36 @@ class FrictionCones:
     def sizes(self) -> list[int]:
         return [b.shape[0] for b in self.B]
 
+    @cached_property
+    def _wrenches(self) -> np.ndarray:
+        """(6n, c): the block-diagonal B_i^T, taking fc to every contact's 6-D frame wrench."""
+        sizes = self.sizes
+        out = np.zeros((6 * len(sizes), sum(sizes)))
+        start = 0
+        for i, B in enumerate(self.B):
+            out[6 * i : 6 * i + 6, start : start + B.shape[0]] = B.T
+            start += B.shape[0]
+        return out
+
     def parts(self, fc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(f_n (n,), |f_t| (n,), m_n (n,)) of the contact forces ``fc`` (c,)."""
-        fc = np.asarray(fc, dtype=float)
-        fn, ft, mn, start = [], [], [], 0
-        for B, n in zip(self.B, self.normals):
-            w6 = B.T @ fc[start : start + B.shape[0]]
-            start += B.shape[0]
-            f, m = w6[:3], w6[3:]
-            normal = float(n @ f)
-            fn.append(normal)
-            ft.append(float(np.linalg.norm(f - normal * n)))
-            mn.append(float(n @ m))
-        return np.array(fn), np.array(ft), np.array(mn)
+        w6 = (self._wrenches @ np.asarray(fc, dtype=float)).reshape(-1, 6)
+        n = np.asarray(self.normals, dtype=float).reshape(-1, 3)
+        f, m = w6[:, :3], w6[:, 3:]
+        fn = np.einsum("ij,ij->i", n, f)
+        tangential = f - fn[:, None] * n
+        return fn, np.sqrt(np.einsum("ij,ij->i", tangential, tangential)), np.einsum("ij,ij->i", n, m)
 
-    def margins(self, fc) -> np.ndarray:
-        """The friction margin of every contact [N] (see the module doc), shape (n,)."""
-        fn, ft, mn = self.parts(fc)
+    def margins(self, fc, parts=None) -> np.ndarray:
+        """The friction margin of every contact [N] (see the module doc), shape (n,); ``parts``:
+        :meth:`parts` of ``fc``, when the caller has them."""
+        fn, ft, mn = self.parts(fc) if parts is None else parts
         return np.where(self.welded, np.inf, fn - np.hypot(_ratio(ft, self.mu), _ratio(mn, self.mu_t)))
 
     def violation(self, fc) -> tuple[int, str] | None:
         """(contact, "detaches" or "slips") of the worst contact outside its cone, or None."""
-        fn, _, _ = self.parts(fc)
-        margins = self.margins(fc)
+        parts = self.parts(fc)
+        fn, margins = parts[0], self.margins(fc, parts)
         if np.all(margins > 0):
             return None
         i = int(np.argmin(margins))
@@ -112,8 +120,8 @@ def boundary_notes(cones: FrictionCones, fc, labels) -> list[str]:
     direction: on their cone's boundary (sliding: sticking holds only for loads inward) or carrying
     no normal force (touching: the bilateral contact holds only for loads that press it).
     ``labels`` name the contacts in fc order."""
-    fn, _, _ = cones.parts(fc)
-    margins = cones.margins(fc)
+    parts = cones.parts(fc)
+    fn, margins = parts[0], cones.margins(fc, parts)
     largest = float(np.max(fn, initial=0.0))
     unloaded = [i for i in range(fn.size) if not cones.welded[i] and fn[i] <= ON_BOUNDARY * largest]
     sliding = [i for i in range(fn.size) if i not in unloaded and margins[i] <= ON_BOUNDARY * fn[i]]

@@ -24,7 +24,7 @@ import numpy as np
 
 from .vectors import cross
 
-__all__ = ["CONTACT_MODELS", "PLANAR_MODELS", "FRAMES", "ContactInfo", "selection", "contact_frame"]
+__all__ = ["CONTACT_MODELS", "PLANAR_MODELS", "FRAMES", "ContactInfo", "selection", "contact_frame", "contact_frames"]
 
 #: rows of the 6-D frame wrench that each model keeps
 CONTACT_MODELS: dict[str, tuple[int, ...]] = {
@@ -49,19 +49,25 @@ def contact_frame(normal, tangent, *, frames: str, planar: bool) -> np.ndarray:
     ``normal`` points into the object; ``tangent`` is any vector orthogonal to it (MuJoCo's
     first tangent). ``frames="world"`` gives the identity.
     """
+    return contact_frames([normal], [tangent], frames=frames, planar=planar)[0]
+
+
+def contact_frames(normals, tangents, *, frames: str, planar: bool) -> np.ndarray:
+    """:func:`contact_frame` of every contact at once: shape (n, 3, 3)."""
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
     if frames == "world":
-        return np.eye(3)
-    n = np.asarray(normal, dtype=float)
+        return np.tile(np.eye(3), (n.shape[0], 1, 1))
     if planar:
-        n = np.array([n[0], n[1], 0.0])
-        n /= np.linalg.norm(n)
-        z = np.array([0.0, 0.0, 1.0])
-        return np.column_stack([n, cross(z, n), z])
-    n = n / np.linalg.norm(n)
-    t1 = np.asarray(tangent, dtype=float)
-    t1 = t1 - (t1 @ n) * n
-    t1 /= np.linalg.norm(t1)
-    return np.column_stack([n, t1, cross(n, t1)])
+        n = n * [1.0, 1.0, 0.0]
+        z = np.broadcast_to([0.0, 0.0, 1.0], n.shape)
+    else:
+        t = np.asarray(tangents, dtype=float).reshape(-1, 3)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    if planar:
+        return np.stack([n, cross(z, n), z], axis=2)
+    t = t - np.einsum("ij,ij->i", t, n)[:, None] * n
+    t = t / np.linalg.norm(t, axis=1, keepdims=True)
+    return np.stack([n, t, cross(n, t)], axis=2)
 
 
 @dataclass(frozen=True)

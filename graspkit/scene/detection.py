@@ -15,7 +15,7 @@ from .mjcf import subtree as _subtree
 from .refine import refine
 from .vectors import cross
 
-__all__ = ["DetectedContact", "detect_contacts", "normal_stiffness", "pair_wrench"]
+__all__ = ["DetectedContact", "detect_contacts", "moved_bodies", "normal_stiffness", "pair_wrench", "pair_wrenches"]
 
 _OBJ = mujoco.mjtObj
 #: the detection margin graspkit accepts, as a fraction of the model's extent
@@ -60,27 +60,50 @@ def normal_stiffness(m: mujoco.MjModel, d: mujoco.MjData, c: "DetectedContact") 
 def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom: int, point) -> tuple[np.ndarray, np.ndarray]:
     """(F, M): the world force on the object from every MuJoCo contact between the two geoms,
     and its moment about ``point`` (``mj_contactForce``; frame^T f acts on geom2)."""
-    F, M, f6 = np.zeros(3), np.zeros(3), np.zeros(6)
-    for k in range(d.ncon):
-        con = d.contact[k]
-        if {int(con.geom1), int(con.geom2)} != {hand_geom, object_geom} or con.efc_address < 0:
+    F, M = pair_wrenches(m, d, [(hand_geom, object_geom)], [point])
+    return F[0], M[0]
+
+
+def pair_wrenches(m: mujoco.MjModel, d: mujoco.MjData, pairs, points) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_wrench` of every (hand geom, object geom) pair about its point, from one pass
+    over MuJoCo's contacts: (F, M), each of shape (len(pairs), 3)."""
+    n, ncon = len(pairs), d.ncon
+    F, M = np.zeros((n, 3)), np.zeros((n, 3))
+    if ncon == 0 or n == 0:
+        return F, M
+    con = d.contact
+    g1, g2, efc = con.geom1[:ncon], con.geom2[:ncon], con.efc_address[:ncon]
+    f6 = np.zeros((ncon, 6))
+    for k in np.flatnonzero(efc >= 0).tolist():
+        mujoco.mj_contactForce(m, d, k, f6[k])
+    axes = con.frame[:ncon].reshape(ncon, 3, 3)
+    force = np.einsum("kji,kj->ki", axes, f6[:, :3])  # frame^T f, on geom2
+    torque = np.einsum("kji,kj->ki", axes, f6[:, 3:])
+    pos = con.pos[:ncon]
+    for i, ((hand, obj), point) in enumerate(zip(pairs, points)):
+        on_obj = (g1 == hand) & (g2 == obj) & (efc >= 0)  # the object is geom2
+        on_hand = (g1 == obj) & (g2 == hand) & (efc >= 0)
+        if not (on_obj.any() or on_hand.any()):
             continue
-        mujoco.mj_contactForce(m, d, k, f6)
-        axes = np.array(con.frame).reshape(3, 3)
-        sign = 1.0 if con.geom2 == object_geom else -1.0
-        Fk = sign * axes.T @ f6[:3]
-        F += Fk
-        M += sign * axes.T @ f6[3:] + cross(np.array(con.pos) - point, Fk)
+        sign = np.where(on_obj, 1.0, -1.0)[on_obj | on_hand, None]
+        Fk = sign * force[on_obj | on_hand]
+        F[i] = Fk.sum(axis=0)
+        M[i] = (sign * torque[on_obj | on_hand]).sum(axis=0) + cross(pos[on_obj | on_hand] - np.asarray(point, float), Fk).sum(axis=0)
     return F, M
 
 
-
-def detect_contacts(spec, m, d, qpos, obj_tree, hand, notes) -> list[DetectedContact]:
-    """The contacts between the object's bodies (``obj_tree``) and the bodies the ``hand`` joints
-    move, at ``qpos``; excluded hand/hand and object/environment contacts are counted in ``notes``."""
+def moved_bodies(m, hand) -> set[int]:
+    """The bodies the ``hand`` joints move."""
     moved = set()
     for j in hand:
         moved |= _subtree(m, m.jnt_bodyid[j])
+    return moved
+
+
+def detect_contacts(spec, m, d, qpos, obj_tree, moved, notes) -> list[DetectedContact]:
+    """The contacts between the object's bodies (``obj_tree``) and the bodies the hand moves
+    (``moved``, :func:`moved_bodies`), at ``qpos``; excluded hand/hand and object/environment
+    contacts are counted in ``notes``."""
     extent = float(m.stat.extent)
     if spec.contacts.margin > MAX_MARGIN * extent:
         raise SceneError(

@@ -28,9 +28,9 @@ from ..model.actuation import SOFT_SYNERGY, actuation
 from ..model.friction import FrictionCones, boundary_notes
 from ..model.grasp_model import GraspModel
 from ..model.synergy import SynergyMap
-from .contact_models import ContactInfo, contact_frame
+from .contact_models import ContactInfo, contact_frames
 from .couplings import Coupling, mjcf_coupling, position_kps
-from .detection import normal_stiffness, pair_wrench
+from .detection import normal_stiffness, pair_wrenches
 from .extraction import (
     Extraction,
     Kinematics,
@@ -142,7 +142,8 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
     m, d = scene.model, scene.data
     notes = list(scene.notes)
     models = _contact_models(spec, scene)
-    frames = [contact_frame(c.normal, c.tangent, frames=spec.contacts.frames, planar=spec.planar) for c in scene.contacts]
+    frames = list(contact_frames([c.normal for c in scene.contacts], [c.tangent for c in scene.contacts],
+                                 frames=spec.contacts.frames, planar=spec.planar))
     material = material_contacts(m, d, scene.contacts, frames, models)
     sizes = [mc.size for mc in material]
     fc_blocks = _preload(spec, scene, frames, material, notes)
@@ -175,11 +176,11 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
             object_body=scene.body_name(c.object_body),
             hand_geom=scene.geom_name(c.hand_geom),
             object_geom=scene.geom_name(c.object_geom),
-            point=tuple(float(x) for x in c.point),
-            normal=tuple(float(x) for x in c.normal),
-            frame=tuple(tuple(float(x) for x in row) for row in frame.T),
+            point=tuple(np.asarray(c.point, float).tolist()),
+            normal=tuple(np.asarray(c.normal, float).tolist()),
+            frame=tuple(map(tuple, np.asarray(frame, float).T.tolist())),
             model=name,
-            preload=tuple(float(x) for x in f),
+            preload=tuple(np.asarray(f, float).tolist()),
             distance=c.distance,
             friction=_friction(spec, m, c),
         )
@@ -383,11 +384,9 @@ def _preload(spec, scene, frames, material, notes) -> list[np.ndarray]:
                 raise SpecError(f"{spec.path}: preload.values[{i}] has {len(v)} components; contact {i} has c_i = {s}")
             out.append(np.asarray(v, dtype=float))
         return out
-    m, d = scene.source_model, scene.source_data
-    out = []
-    for c, frame, mc in zip(scene.contacts, frames, material):
-        F, M = pair_wrench(m, d, c.hand_geom, c.object_geom, c.point)
-        out.append(mc.B @ np.concatenate([frame.T @ F, frame.T @ M]))
+    F, M = pair_wrenches(scene.source_model, scene.source_data, [(c.hand_geom, c.object_geom) for c in scene.contacts],
+                         [c.point for c in scene.contacts])
+    out = [mc.B @ np.concatenate([frame.T @ f, frame.T @ t]) for f, t, frame, mc in zip(F, M, frames, material)]
     notes.append("preload: measured with mj_contactForce at the reference")
     return out
 
@@ -399,7 +398,8 @@ def _kc(spec, scene, material, sources, notes):
         if torsion:
             notes.append("stiffness: kc_torsion is not used (stiffness.kc gives K_c whole)")
         return spec.stiffness.kc
-    if torsion and not any(int(np.argmax(row)) >= 3 for mc in material for row in mc.B):
+    moments = [np.argmax(mc.B, axis=1) >= 3 for mc in material]  # per contact: rows picking a moment component
+    if torsion and not any(mm.any() for mm in moments):
         notes.append("stiffness: kc_torsion is not used (no contact has a moment component)")
     blocks = []
     for i, (c, mc) in enumerate(zip(scene.contacts, material)):
@@ -410,13 +410,12 @@ def _kc(spec, scene, material, sources, notes):
                 "negative values (-stiffness, -damping) in the MJCF"
             )
         k, _ = normal_stiffness(scene.source_model, scene.source_data, c)
-        moments = [int(np.argmax(row)) >= 3 for row in mc.B]  # rows picking a moment component
-        if any(moments) and spec.stiffness.kc_torsion is None:
+        if moments[i].any() and spec.stiffness.kc_torsion is None:
             raise SpecError(
                 f"{spec.path}: contact {i} has moment components, and solref states only a force stiffness; "
                 "give stiffness.kc_torsion [N m/rad] (or stiffness.kc)"
             )
-        blocks.append(np.diag([spec.stiffness.kc_torsion if is_m else k for is_m in moments]))
+        blocks.append(np.diag(np.where(moments[i], spec.stiffness.kc_torsion if torsion else 0.0, k)))
     sources["Kc"] = "from the MJCF contact solref (-K, -B), calibrated: K / ((1 - d) A) per contact (MuJoCo's normal stiffness)"
     return blocks
 

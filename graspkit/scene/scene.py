@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from ..errors import SceneError
-from .detection import DetectedContact, detect_contacts
+from .detection import DetectedContact, detect_contacts, moved_bodies
 from .mjcf import compile_mjcf, load_mjspec
 from .mjcf import mj_name as _name
 from .mjcf import subtree as _subtree
@@ -92,23 +92,17 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     an MJCF already compiled; ``template`` (a :class:`graspkit.scene.template.SceneTemplate`)
     reuses its analysis model too, moving the object in place (batches: the scene is valid
     until the template's next one)."""
-    if template is not None:
-        model = template.source_model
-    m = model if model is not None else compile_mjcf(spec.mjcf)
-    obj = object_body(spec, m)
-    obj_tree = _subtree(m, obj)
-    obj_joints = [j for j in range(m.njnt) if m.jnt_bodyid[j] == obj]
-    if not obj_joints:
-        raise SceneError(
-            f"{spec.path}: object {spec.object!r} has no degrees of freedom (no joint on its body); "
-            "give it a free joint or the virtual chain (slide x, slide y, hinge z for a planar problem)"
-        )
-    other_joints = [j for j in range(m.njnt) if m.jnt_bodyid[j] not in obj_tree]
-    joint_names = [_name(m, _OBJ.mjOBJ_JOINT, j, "joint") for j in range(m.njnt)]
-    hand = _hand_joints(spec, m, other_joints, joint_names)
-    _check_object_is_free(spec, m, obj, obj_tree, obj_joints, hand)
-
-    d = mujoco.MjData(m)
+    if template is not None:  # the template's structure and source data, reused (reset)
+        m = template.source_model
+        if "structure" not in template.derived:
+            template.derived["structure"] = _structure(spec, m)
+        obj, obj_tree, other_joints, hand = template.derived["structure"]
+        d = template.source_data
+        mujoco.mj_resetData(m, d)
+    else:
+        m = model if model is not None else compile_mjcf(spec.mjcf)
+        obj, obj_tree, other_joints, hand = _structure(spec, m)
+        d = mujoco.MjData(m)
     notes: list[str] = []
     if qpos is None:
         _reach_reference(spec, m, d, notes, progress)
@@ -143,10 +137,34 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     hand_new = tuple(mapping[j] for j in hand)
     if spec.planar:
         _check_planar(spec, am, ad, qpos, hand_new)
-    contacts = detect_contacts(spec, am, ad, qpos, obj_tree, hand_new, notes)
+    if template is None or "moved" not in template.derived:
+        moved = moved_bodies(am, hand_new)
+        if template is not None:
+            template.derived["moved"] = moved
+    else:
+        moved = template.derived["moved"]
+    contacts = detect_contacts(spec, am, ad, qpos, obj_tree, moved, notes)
     scene = Scene(spec, m, d, am, ad, obj, hand_new, tuple(chain), qpos, contacts, notes, mjspec)
     scene.reset()
     return scene
+
+
+def _structure(spec, m) -> tuple[int, set, list[int], list[int]]:
+    """The object's body, its subtree, the joints outside it and the hand's joints (q order),
+    checked: the object has joints and is held by its contacts alone."""
+    obj = object_body(spec, m)
+    obj_tree = _subtree(m, obj)
+    obj_joints = [j for j in range(m.njnt) if m.jnt_bodyid[j] == obj]
+    if not obj_joints:
+        raise SceneError(
+            f"{spec.path}: object {spec.object!r} has no degrees of freedom (no joint on its body); "
+            "give it a free joint or the virtual chain (slide x, slide y, hinge z for a planar problem)"
+        )
+    other_joints = [j for j in range(m.njnt) if m.jnt_bodyid[j] not in obj_tree]
+    joint_names = [_name(m, _OBJ.mjOBJ_JOINT, j, "joint") for j in range(m.njnt)]
+    hand = _hand_joints(spec, m, other_joints, joint_names)
+    _check_object_is_free(spec, m, obj, obj_tree, obj_joints, hand)
+    return obj, obj_tree, other_joints, hand
 
 
 def object_body(spec, m) -> int:

@@ -42,10 +42,17 @@ class SceneTemplate:
     compiles: int = 1
     work: mujoco.MjData = field(default=None, repr=False)  # the extraction's MjData of ``model``
     _tree: Tree | None = field(default=None, repr=False)
+    #: the source model's MjData, reset for each scene
+    source_data: mujoco.MjData = field(default=None, repr=False)
+    #: what load_scene derives once from the models' structure, by name (the checked object and
+    #: joints of the source model, the bodies the hand moves in the analysis model)
+    derived: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
         if self.work is None:
             self.work = mujoco.MjData(self.model)
+        if self.source_data is None:
+            self.source_data = mujoco.MjData(self.source_model)
 
     @property
     def tree(self) -> Tree:

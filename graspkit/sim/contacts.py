@@ -41,7 +41,7 @@ import mujoco
 import numpy as np
 
 from ..errors import SimulationError
-from ..scene.detection import pair_wrench
+from ..scene.detection import pair_wrenches
 from ..scene.grasp import Grasp
 from ..scene.rolling import nearest_contact, rotation_between
 from .modes import ConstrainedModes, tangent_stiffness
@@ -254,14 +254,13 @@ class ContactReplay(SpringReplay):
         the forces itself; nothing is added to ``qfrc``."""
         m, d = self.model, self.data
         scene = self.grasp.scene
-        out = []
+        frames = []
         for c, mc in zip(scene.contacts, self.contacts):
             Rc, p_o = self.forces.contact_frame(mc)
-            if self.rolling:
-                Rc, p_o = mujoco_contact_frame(d, c, mc, Rc, p_o)
-            F, M = pair_wrench(m, d, c.hand_geom, c.object_geom, p_o)
-            out.append(mc.B @ np.concatenate([Rc.T @ F, Rc.T @ M]))
-        return np.concatenate(out)
+            frames.append(mujoco_contact_frame(d, c, mc, Rc, p_o) if self.rolling else (Rc, p_o))
+        F, M = pair_wrenches(m, d, [(c.hand_geom, c.object_geom) for c in scene.contacts], [p for _, p in frames])
+        return np.concatenate([mc.B @ np.concatenate([Rc.T @ f, Rc.T @ t])
+                               for (Rc, _), f, t, mc in zip(frames, F, M, self.contacts)])
 
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
         return qfrc[self.dofs] + self.data.qfrc_constraint[self.dofs]
