@@ -7,6 +7,7 @@ exact counterparts use rational arithmetic (sympy) and are meant for small probl
 
 from __future__ import annotations
 
+import functools
 from fractions import Fraction
 
 import numpy as np
@@ -62,21 +63,33 @@ def _eliminate_by_lu(R: np.ndarray, r: int, ncols: int, tol: float) -> int:
     elimination would); returns j. With P R = [T; S] split after j rows and L's first j columns
     [L1; L2]: the pivot rows become U11^-1 L1^-1 T and the rows below S - L2 L1^-1 T."""
     lu, ipiv, _ = lapack.dgetrf(R[:, :ncols])
-    small = np.abs(lu.diagonal()[:r]) <= tol
-    j = int(small.argmax()) if small.any() else r
+    j = 0
+    for pivot in lu.diagonal()[:r].tolist():  # r is small: a loop on Python floats is cheapest
+        if not abs(pivot) > tol:
+            break
+        j += 1
     if j == 0:
         return 0
     perm = list(range(R.shape[0]))
+    swapped = False
     for i, p in enumerate(ipiv[:r].tolist()):  # LAPACK's row interchanges, in order
-        perm[i], perm[p] = perm[p], perm[i]
-    PR = R[perm]
+        if p != i:
+            perm[i], perm[p], swapped = perm[p], perm[i], True
+    PR = R[perm] if swapped else R  # unswapped: R itself (its rows j: are read before written)
     Y = lapack.dtrtrs(lu[:j, :j], PR[:j], lower=1, unitdiag=1)[0]
     R[:j] = lapack.dtrtrs(lu[:j, :j], Y, lower=0)[0]
-    R[:j, :j] = np.eye(j)  # the pivot columns exactly, as the elimination clears them
+    R[:j, :j] = _identity(j)  # the pivot columns exactly, as the elimination clears them
     if R.shape[0] > j:
         R[j:] = PR[j:] - lu[j:, :j] @ Y
         R[j:, :j] = 0.0
     return j
+
+
+@functools.lru_cache(maxsize=64)
+def _identity(n: int) -> np.ndarray:
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
 
 
 def _rref_by_columns(R: np.ndarray, tol: float, ncols: int, start: int = 0) -> tuple[np.ndarray, tuple[int, ...]]:

@@ -155,14 +155,11 @@ class _Batch:
         self.r_obj = np.array([c.r_object for c in contacts])
         self.frames = np.array([c.frame for c in contacts])
         self.R_ref_T = np.array([kin.R_object_ref[c.object_body].T for c in contacts])
-        f6, start = [], 0
-        for c in contacts:  # fc in the frame axes as a 6-D wrench, per contact
-            f6.append(c.B.T @ fc[start : start + c.size])
-            start += c.size
-        f6 = np.array(f6).reshape(n, 2, 3).transpose(0, 2, 1)  # (n, 3, 2): force, moment in frame axes
+        self.B = selections(contacts)
+        # fc in the frame axes as a 6-D wrench per contact, (n, 3, 2): force, moment in frame axes
+        f6 = (self.B.T @ fc).reshape(n, 2, 3).transpose(0, 2, 1)
         self.f6 = f6
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
-        self.B = selections(contacts)
         self.single = bool(np.all(self.obj == self.obj[0]))
         self.single_body = int(self.obj[0])
         self._bodies = np.concatenate([self.hand, self.obj])  # hand points, then object points
@@ -170,8 +167,8 @@ class _Batch:
         self.jac_h = np.zeros((n, 6, nv))  # rows: jacp, jacr (contiguous halves for mj_jac)
         self.jac_o = np.zeros((n, 6, nv))
         # the mj_jac calls, prepared once: (jacp view, jacr view, body) per point
-        self._calls_h = [(self.jac_h[i, :3], self.jac_h[i, 3:], int(self.hand[i])) for i in range(n)]
-        self._calls_o = [(self.jac_o[i, :3], self.jac_o[i, 3:], int(self.obj[i])) for i in range(n)]
+        self._calls_h = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_h, self.hand.tolist())]
+        self._calls_o = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_o, self.obj.tolist())]
         self._jh = self.jac_h.reshape(n * 6, nv)
         self._jo = self.jac_o.reshape(n * 6, nv)
 
