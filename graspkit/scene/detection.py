@@ -15,7 +15,8 @@ from .mjcf import subtree as _subtree
 from .refine import refine
 from .vectors import cross
 
-__all__ = ["DetectedContact", "detect_contacts", "moved_bodies", "normal_stiffness", "pair_wrench", "pair_wrenches"]
+__all__ = ["DetectedContact", "detect_contacts", "moved_bodies", "normal_stiffness", "normal_stiffnesses", "pair_wrench",
+           "pair_wrenches"]
 
 _OBJ = mujoco.mjtObj
 #: the detection margin graspkit accepts, as a fraction of the model's extent
@@ -46,15 +47,25 @@ def normal_stiffness(m: mujoco.MjModel, d: mujoco.MjData, c: "DetectedContact") 
     pushes with K depth / ((1 - d) A) at rest (A the normal row's efc_diagA, d its impedance), so
     the stiffness is K / ((1 - d) A). A and d come from the model's own contact of the same geom
     pair in ``d`` (the reference state), else from the detection pass. Returns (k, where from)."""
-    K = -float(c.solref[0])
-    for k in range(d.ncon):
-        con = d.contact[k]
-        if {int(con.geom1), int(con.geom2)} == {c.hand_geom, c.object_geom} and con.efc_address >= 0:
-            A, imp = float(d.efc_diagA[con.efc_address]), float(d.efc_KBIP[con.efc_address, 2])
-            return K / ((1.0 - imp) * A), "reference contact"
-    if np.isfinite(c.diag_a) and np.isfinite(c.impedance):
-        return K / ((1.0 - c.impedance) * c.diag_a), "detection pass"
-    return K, "solref alone"
+    return normal_stiffnesses(m, d, [c])[0]
+
+
+def normal_stiffnesses(m: mujoco.MjModel, d: mujoco.MjData, contacts) -> list[tuple[float, str]]:
+    """:func:`normal_stiffness` of every contact, from one look at MuJoCo's contacts."""
+    ncon = d.ncon
+    g1, g2, efc = d.contact.geom1[:ncon], d.contact.geom2[:ncon], d.contact.efc_address[:ncon]
+    out = []
+    for c in contacts:
+        K = -float(c.solref[0])
+        same = (((g1 == c.hand_geom) & (g2 == c.object_geom)) | ((g1 == c.object_geom) & (g2 == c.hand_geom))) & (efc >= 0)
+        if same.any():  # the first of the pair's contacts
+            adr = int(efc[int(same.argmax())])
+            out.append((K / ((1.0 - float(d.efc_KBIP[adr, 2])) * float(d.efc_diagA[adr])), "reference contact"))
+        elif np.isfinite(c.diag_a) and np.isfinite(c.impedance):
+            out.append((K / ((1.0 - c.impedance) * c.diag_a), "detection pass"))
+        else:
+            out.append((K, "solref alone"))
+    return out
 
 
 def pair_wrench(m: mujoco.MjModel, d: mujoco.MjData, hand_geom: int, object_geom: int, point) -> tuple[np.ndarray, np.ndarray]:
@@ -69,26 +80,29 @@ def pair_wrenches(m: mujoco.MjModel, d: mujoco.MjData, pairs, points) -> tuple[n
     over MuJoCo's contacts: (F, M), each of shape (len(pairs), 3)."""
     n, ncon = len(pairs), d.ncon
     F, M = np.zeros((n, 3)), np.zeros((n, 3))
-    if ncon == 0 or n == 0:
-        return F, M
     con = d.contact
-    g1, g2, efc = con.geom1[:ncon], con.geom2[:ncon], con.efc_address[:ncon]
-    f6 = np.zeros((ncon, 6))
-    for k in np.flatnonzero(efc >= 0).tolist():
-        mujoco.mj_contactForce(m, d, k, f6[k])
-    axes = con.frame[:ncon].reshape(ncon, 3, 3)
-    force = np.einsum("kji,kj->ki", axes, f6[:, :3])  # frame^T f, on geom2
-    torque = np.einsum("kji,kj->ki", axes, f6[:, 3:])
-    pos = con.pos[:ncon]
-    for i, ((hand, obj), point) in enumerate(zip(pairs, points)):
-        on_obj = (g1 == hand) & (g2 == obj) & (efc >= 0)  # the object is geom2
-        on_hand = (g1 == obj) & (g2 == hand) & (efc >= 0)
-        if not (on_obj.any() or on_hand.any()):
-            continue
-        sign = np.where(on_obj, 1.0, -1.0)[on_obj | on_hand, None]
-        Fk = sign * force[on_obj | on_hand]
-        F[i] = Fk.sum(axis=0)
-        M[i] = (sign * torque[on_obj | on_hand]).sum(axis=0) + cross(pos[on_obj | on_hand] - np.asarray(point, float), Fk).sum(axis=0)
+    of_pair: dict[tuple[int, int], list[tuple[int, float]]] = {}
+    for i, (hand, obj) in enumerate(pairs):  # the sign: +1 where the object is geom2
+        of_pair.setdefault((int(hand), int(obj)), []).append((i, 1.0))
+        of_pair.setdefault((int(obj), int(hand)), []).append((i, -1.0))
+    rows, cols, signs = [], [], []
+    for k, (g1, g2, efc) in enumerate(zip(con.geom1[:ncon].tolist(), con.geom2[:ncon].tolist(),
+                                          con.efc_address[:ncon].tolist())):
+        if efc >= 0:
+            for i, sign in of_pair.get((g1, g2), ()):
+                rows.append(i), cols.append(k), signs.append(sign)
+    if not rows:
+        return F, M
+    f6 = np.zeros((len(cols), 6))
+    for j, k in enumerate(cols):
+        mujoco.mj_contactForce(m, d, k, f6[j])
+    axes = con.frame[cols].reshape(-1, 3, 3)
+    sign = np.array(signs)[:, None]
+    Fk = sign * np.einsum("kji,kj->ki", axes, f6[:, :3])  # frame^T f acts on geom2
+    Tk = sign * np.einsum("kji,kj->ki", axes, f6[:, 3:])
+    lever = con.pos[cols] - np.asarray(points, dtype=float).reshape(-1, 3)[rows]
+    np.add.at(F, rows, Fk)  # in contact order, as a running sum
+    np.add.at(M, rows, Tk + cross(lever, Fk))
     return F, M
 
 
@@ -120,25 +134,25 @@ def detect_contacts(spec, m, d, qpos, obj_tree, moved, notes) -> list[DetectedCo
         m.opt.ccd_tolerance, m.opt.ccd_iterations = CCD_TOLERANCE * extent, max(iterations, CCD_ITERATIONS)
         mujoco.mj_fwdPosition(m, d)
         found, hand_hand, environment = [], 0, 0
-        for c in d.contact[: d.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
+        con, ncon, body = d.contact, d.ncon, m.geom_bodyid
+        for k, (g1, g2) in enumerate(zip(con.geom1[:ncon].tolist(), con.geom2[:ncon].tolist())):
             if g1 < 0 or g2 < 0:
                 continue
-            b1, b2 = m.geom_bodyid[g1], m.geom_bodyid[g2]
+            b1, b2 = int(body[g1]), int(body[g2])
             in1, in2 = b1 in obj_tree, b2 in obj_tree
             if in1 == in2:
                 hand_hand += int(b1 in moved and b2 in moved)
                 continue
             hand_geom, object_geom, sign = (g2, g1, -1.0) if in1 else (g1, g2, 1.0)
-            if m.geom_bodyid[hand_geom] not in moved:
+            if int(body[hand_geom]) not in moved:
                 environment += 1
                 continue
-            frame = np.array(c.frame).reshape(3, 3)
-            adr = int(c.efc_address)
+            frame = con.frame[k].reshape(3, 3)
+            adr = int(con.efc_address[k])
             found.append(
                 DetectedContact(
-                    int(m.geom_bodyid[hand_geom]), int(m.geom_bodyid[object_geom]), hand_geom, object_geom,
-                    np.array(c.pos), sign * frame[0], sign * frame[1], float(c.dist), np.array(c.solref),
+                    int(body[hand_geom]), int(body[object_geom]), hand_geom, object_geom,
+                    con.pos[k].copy(), sign * frame[0], sign * frame[1], float(con.dist[k]), con.solref[k].copy(),
                     float(d.efc_diagA[adr]) if adr >= 0 else float("nan"),
                     float(d.efc_KBIP[adr, 2]) if adr >= 0 else float("nan"),
                 )
@@ -172,8 +186,9 @@ def _points(m, d, *, evaluate: bool = True) -> dict:
     if evaluate:
         mujoco.mj_fwdPosition(m, d)
     out = {}
-    for c in d.contact[: d.ncon]:
-        out.setdefault((int(c.geom1), int(c.geom2)), np.array(c.pos))
+    pos = d.contact.pos[: d.ncon].copy()
+    for g1, g2, p in zip(d.contact.geom1[: d.ncon].tolist(), d.contact.geom2[: d.ncon].tolist(), pos):
+        out.setdefault((g1, g2), p)
     return out
 
 

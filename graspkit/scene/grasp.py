@@ -30,7 +30,7 @@ from ..model.grasp_model import GraspModel
 from ..model.synergy import SynergyMap
 from .contact_models import ContactInfo, contact_frames
 from .couplings import Coupling, mjcf_coupling, position_kps
-from .detection import normal_stiffness, pair_wrenches
+from .detection import normal_stiffnesses, pair_wrenches
 from .extraction import (
     Extraction,
     Kinematics,
@@ -402,6 +402,7 @@ def _kc(spec, scene, material, sources, notes):
     if torsion and not any(mm.any() for mm in moments):
         notes.append("stiffness: kc_torsion is not used (no contact has a moment component)")
     blocks = []
+    stiffness = normal_stiffnesses(scene.source_model, scene.source_data, scene.contacts)
     for i, (c, mc) in enumerate(zip(scene.contacts, material)):
         if c.solref[0] >= 0:
             raise SpecError(
@@ -409,7 +410,7 @@ def _kc(spec, scene, material, sources, notes):
                 f"({c.solref[0]:g}, {c.solref[1]:g}), which states no stiffness; give stiffness.kc, or solref with "
                 "negative values (-stiffness, -damping) in the MJCF"
             )
-        k, _ = normal_stiffness(scene.source_model, scene.source_data, c)
+        k, _ = stiffness[i]
         if moments[i].any() and spec.stiffness.kc_torsion is None:
             raise SpecError(
                 f"{spec.path}: contact {i} has moment components, and solref states only a force stiffness; "
