@@ -47,6 +47,19 @@ def as_stiffness(value, *, name: str, block_sizes: Sequence[int], allow_zero: bo
         "or a full {n}x{n} matrix"
     ).format(n=n, per=f", a vector of length {len(sizes)} (one value per contact)" if len(sizes) not in (n, 1) else "")
     matrix = _to_matrix(value, name=name, sizes=sizes, forms=forms)
+    diagonal = np.diagonal(matrix)
+    if matrix.size and np.count_nonzero(matrix) == np.count_nonzero(diagonal):  # diagonal (a nan counts): O(n) checks
+        if not np.all(np.isfinite(diagonal)):
+            raise StiffnessError(f"{name} has non-finite entries (nan or inf); expected finite values")
+        low, high = float(diagonal.min()), float(diagonal.max())
+        if low == high == 0.0:
+            if not allow_zero:
+                raise StiffnessError(f"{name} is zero; a stiffness must be positive definite")
+        else:
+            _check_definite(name, low, high, allow_zero)
+        matrix = np.ascontiguousarray(matrix, dtype=float)
+        matrix.setflags(write=False)
+        return matrix
     if not np.all(np.isfinite(matrix)):
         raise StiffnessError(f"{name} has non-finite entries (nan or inf); expected finite values")
     scale = float(np.max(np.abs(matrix))) if matrix.size else 0.0
@@ -56,17 +69,23 @@ def as_stiffness(value, *, name: str, block_sizes: Sequence[int], allow_zero: bo
         raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
     if n and scale > 0.0:
         low, high = _extreme_eigenvalues(0.5 * (matrix + matrix.T), sizes)
-        floor = -_DEFINITENESS_RTOL * high if allow_zero else _DEFINITENESS_RTOL * max(high, 0.0)
-        if low < floor or (not allow_zero and low == floor):
-            kind = "negative" if low < 0 else "singular"
-            raise StiffnessError(
-                f"{name} is {kind} (smallest eigenvalue {low:.3g}); a stiffness must be positive "
-                + ("semidefinite (no spring has a negative stiffness)" if allow_zero
-                   else "definite (every spring has a positive stiffness)")
-            )
+        _check_definite(name, low, high, allow_zero)
     matrix = np.ascontiguousarray(matrix, dtype=float)
     matrix.setflags(write=False)
     return matrix
+
+
+def _check_definite(name: str, low: float, high: float, allow_zero: bool) -> None:
+    """Refuse a stiffness whose extreme eigenvalues (low, high) make it not positive definite
+    (semidefinite with ``allow_zero``)."""
+    floor = -_DEFINITENESS_RTOL * high if allow_zero else _DEFINITENESS_RTOL * max(high, 0.0)
+    if low < floor or (not allow_zero and low == floor):
+        kind = "negative" if low < 0 else "singular"
+        raise StiffnessError(
+            f"{name} is {kind} (smallest eigenvalue {low:.3g}); a stiffness must be positive "
+            + ("semidefinite (no spring has a negative stiffness)" if allow_zero
+               else "definite (every spring has a positive stiffness)")
+        )
 
 
 def _extreme_eigenvalues(M: np.ndarray, sizes: list[int]) -> tuple[float, float]:

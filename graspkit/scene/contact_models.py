@@ -39,8 +39,20 @@ FRAMES = ("contact", "world")
 
 
 def selection(model: str) -> np.ndarray:
-    """The (c_i, 6) matrix that picks a model's components from the frame wrench."""
-    return np.eye(6)[list(CONTACT_MODELS[model])]
+    """The (c_i, 6) matrix that picks a model's components from the frame wrench (read-only:
+    one shared array per model)."""
+    return _SELECTIONS[model]
+
+
+def _selections() -> dict[str, np.ndarray]:
+    out = {}
+    for name, rows in CONTACT_MODELS.items():
+        out[name] = np.eye(6)[list(rows)]
+        out[name].setflags(write=False)
+    return out
+
+
+_SELECTIONS = _selections()
 
 
 def contact_frame(normal, tangent, *, frames: str, planar: bool) -> np.ndarray:

@@ -164,7 +164,9 @@ def detect_contacts(spec, m, d, qpos, obj_tree, moved, notes) -> list[DetectedCo
         if not found:
             raise SceneError(_no_contact_message(spec, m, d, obj_tree, moved))
         fine = _points(m, d, evaluate=False)  # the detection pass's own contacts
-        shift = max((float(np.linalg.norm(fine[k] - coarse[k])) for k in fine if k in coarse), default=0.0)
+        both = [k for k in fine if k in coarse]
+        shift = float(np.max(np.linalg.norm(np.array([fine[k] for k in both]) - np.array([coarse[k] for k in both]), axis=1),
+                             initial=0.0)) if both else 0.0
         notes.append(f"contacts: points by MuJoCo's collider at ccd_tolerance {CCD_TOLERANCE * extent:.1e} "
                      f"({shift:.1e} from those at its default {tolerance:g})")
         exact = [(i, refine(m, d, c)) for i, c in enumerate(found)]
