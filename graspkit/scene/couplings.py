@@ -49,8 +49,9 @@ def position_kps(m: mujoco.MjModel, trntype: int) -> np.ndarray:
     joint (``mjTRN_JOINT``: shape (njnt,)) or tendon (``mjTRN_TENDON``: (ntendon,)); 0 where
     there are none."""
     gain, gear = m.actuator_gainprm[:, 0], m.actuator_gear[:, 0]
+    bias = m.actuator_biasprm[:, 1]
     position = ((m.actuator_trntype == trntype) & (m.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE)
-                & (gain > 0) & np.isclose(m.actuator_biasprm[:, 1], -gain))
+                & (gain > 0) & (np.abs(bias + gain) <= 1e-8 + 1e-5 * gain))  # bias = -gain (numpy's isclose)
     out = np.zeros(m.ntendon if trntype == mujoco.mjtTrn.mjTRN_TENDON else m.njnt)
     np.add.at(out, m.actuator_trnid[position, 0], gain[position] * gear[position] ** 2)
     return out

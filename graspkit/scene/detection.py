@@ -53,13 +53,17 @@ def normal_stiffness(m: mujoco.MjModel, d: mujoco.MjData, c: "DetectedContact") 
 def normal_stiffnesses(m: mujoco.MjModel, d: mujoco.MjData, contacts) -> list[tuple[float, str]]:
     """:func:`normal_stiffness` of every contact, from one look at MuJoCo's contacts."""
     ncon = d.ncon
-    g1, g2, efc = d.contact.geom1[:ncon], d.contact.geom2[:ncon], d.contact.efc_address[:ncon]
+    first: dict[tuple[int, int], int] = {}  # geom pair, either order -> its first contact's efc address
+    for g1, g2, efc in zip(d.contact.geom1[:ncon].tolist(), d.contact.geom2[:ncon].tolist(),
+                           d.contact.efc_address[:ncon].tolist()):
+        if efc >= 0:
+            first.setdefault((g1, g2), efc)
+            first.setdefault((g2, g1), efc)
     out = []
     for c in contacts:
         K = -float(c.solref[0])
-        same = (((g1 == c.hand_geom) & (g2 == c.object_geom)) | ((g1 == c.object_geom) & (g2 == c.hand_geom))) & (efc >= 0)
-        if same.any():  # the first of the pair's contacts
-            adr = int(efc[int(same.argmax())])
+        adr = first.get((int(c.hand_geom), int(c.object_geom)))
+        if adr is not None:
             out.append((K / ((1.0 - float(d.efc_KBIP[adr, 2])) * float(d.efc_diagA[adr])), "reference contact"))
         elif np.isfinite(c.diag_a) and np.isfinite(c.impedance):
             out.append((K / ((1.0 - c.impedance) * c.diag_a), "detection pass"))
