@@ -157,7 +157,6 @@ class _Float:
         return U[:, rank:]
 
     eye = staticmethod(np.eye)
-    hstack = staticmethod(lambda parts, n: np.hstack(parts) if parts else np.zeros((n, 0)))
     rows = staticmethod(lambda B, idx: B[idx, :])
     ncols = staticmethod(lambda B: B.shape[1])
     to_float = staticmethod(lambda B: np.asarray(B, dtype=float))
@@ -195,12 +194,6 @@ class _Exact:
 
         return sympy.eye(n)
 
-    @staticmethod
-    def hstack(parts, n):
-        import sympy
-
-        return sympy.Matrix.hstack(*parts) if parts else sympy.zeros(n, 0)
-
     def complement(self, coefficients, k: int):
         """Unit vectors completing the span of the coefficient columns to R^k (exact RREF)."""
         import sympy
@@ -213,6 +206,7 @@ class _Exact:
     rows = staticmethod(lambda B, idx: B.extract([int(i) for i in idx], list(range(B.cols))))
     ncols = staticmethod(lambda B: B.cols)
     to_float = staticmethod(lambda B: np.array(B.tolist(), dtype=float).reshape(B.rows, B.cols))
+
     @staticmethod
     def augmented(X):
         import sympy
