@@ -11,9 +11,10 @@ installed, the Shadow hand):
   preload terms follow from these and the dof axes, graspkit.scene.derivatives) and one LU
   factorization of Phi_d;
 - graspkit_s: graspkit's full warm analysis: extraction with the derivative terms, the grasp
-  model and its FGM, the canonical form and the solution-space decomposition (scene loading and
-  settling excluded); stages_s the same per stage; ratio = graspkit_s / floor_s; differences_s
-  the extraction by central differences with step halving (extraction.method = "differences").
+  model and its FGM, the canonical form and the solution-space decomposition with every
+  subspace's presented basis (scene loading and settling excluded); stages_s the same per
+  stage; ratio = graspkit_s / floor_s; differences_s the extraction by central differences with
+  step halving (extraction.method = "differences").
   Times are the minimum over ``--repeat`` runs, on one BLAS thread;
 - batch: ``graspkit batch`` throughput on ``--batch`` small perturbations of the reference
   (contacts re-detected for each) per engine (local, and ray when installed, on one local
@@ -128,7 +129,8 @@ def stages(kin: Kinematics, contacts, fc, model: GraspModel, repeat: int, **conv
             t2 = time.perf_counter()
             cf = canonical_form(fgm)
             t3 = time.perf_counter()
-            decompose(fgm, canonical=cf)
+            for sub in decompose(fgm, canonical=cf).subspaces.values():
+                sub.basis  # presented when first read: a full analysis presents every basis
             t4 = time.perf_counter()
             whole.append(t4 - t0)
             for k, dt in zip(names, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):

@@ -31,13 +31,13 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
 from scipy.linalg import lapack
 
 from ..errors import InputError
-from ..model.actuation import Actuation
 from ..model.layout import BlockLayout
 from .fgm import FGM
 from .linalg import (
@@ -52,44 +52,9 @@ from .linalg import (
     rref_exact,
 )
 from .presentation import present
+from .tasks import TASKS, Task, tasks_for
 
 __all__ = ["Task", "TASKS", "tasks_for", "Subspace", "SolutionSpace", "Decomposition", "solution_space", "decompose"]
-
-
-@dataclass(frozen=True)
-class Task:
-    """A (non-)nullity pattern of Sec. 4.1: ``zero`` variables vanish, ``nonzero`` ones do not."""
-
-    zero: tuple[str, ...]
-    nonzero: tuple[str, ...]
-    description: str = ""
-
-
-#: the task types of Sec. 4.1 and the redundant motions
-TASKS: dict[str, Task] = {
-    "internal": Task(("w",), (), "Sec. 4.1.1: dw = 0"),
-    "pure_squeeze": Task(("w", "u"), ("fc",), "Sec. 4.1.2: dw = 0, dfc != 0, du = 0"),
-    "spurious_squeeze": Task(("w",), ("fc", "u"), "Sec. 4.1.3: dw = 0, dfc != 0, du != 0"),
-    "kinematic_grasp": Task(("w", "fc"), ("u",), "Sec. 4.1.4: dw = 0, dfc = 0, du != 0"),
-    "external_structural": Task(
-        ("eta", "sigma_r"), ("w", "fc"), "Sec. 4.1.5: dw != 0, dfc != 0, deta = 0, dsigma_r = 0"
-    ),
-    "redundant_motions": Task(("w", "fc", "u"), ("q",), "dw = 0, dfc = 0, du = 0, dq != 0"),
-}
-
-
-def tasks_for(act: Actuation) -> dict[str, Task]:
-    """The task types for an actuation chain, with Sec. 6's external structural force:
-    dw != 0, dfc != 0 and, at the underactuation level, dtau* = 0 and dq* = 0 (``act.level``:
-    the level's force, its displacement and the reference input; for the soft synergy deta,
-    dsigma, dsigma_r, which eq. 13 makes the same subspace as Sec. 4.1.5's deta = dsigma_r = 0).
-    The other task types involve only w, fc, u and q and are the same for every chain."""
-    tasks = dict(TASKS)
-    level = ", ".join(f"d{v}" for v in act.level)
-    tasks["external_structural"] = Task(
-        act.level, ("w", "fc"), f"Sec. 6: dw != 0, dfc != 0, {level} = 0 (the underactuation level)"
-    )
-    return tasks
 
 
 @dataclass(frozen=True)
@@ -99,20 +64,36 @@ class Subspace:
     ``basis`` has shape (c_Phi, dim); ``blocks()`` splits it by variable, each block of shape
     (block size, dim). Basis vectors are normalized so that the block of the first non-zero
     variable (or the whole vector, for tasks without one) is in reduced echelon form, unless
-    that would make the basis ill-conditioned (see ``form`` and ``condition``).
+    that would make the basis ill-conditioned (see ``form`` and ``condition``). The basis is
+    presented when first read (a batch that keeps only dimensions never pays for it).
     """
 
     name: str
     zero: tuple[str, ...]
     nonzero: tuple[str, ...]
     dim: int
-    basis: np.ndarray
     layout: BlockLayout
-    #: normalized condition number of ``basis`` (columns at unit norm; 1 is orthonormal)
-    condition: float = 1.0
-    #: how the basis is presented: "echelon" (the lead block in reduced echelon form), "pivoted"
-    #: (its best-conditioned entries an identity) or "orthonormal"
-    form: str = "echelon"
+    _space: "SolutionSpace" = field(repr=False, compare=False)
+    _work: np.ndarray = field(repr=False, compare=False)  # a basis in the space's work coordinates
+
+    @cached_property
+    def _presented(self) -> tuple[np.ndarray, float, str]:
+        return self._space._finish(self._work, self.zero, self.nonzero)
+
+    @property
+    def basis(self) -> np.ndarray:
+        return self._presented[0]
+
+    @property
+    def condition(self) -> float:
+        """Normalized condition number of ``basis`` (columns at unit norm; 1 is orthonormal)."""
+        return self._presented[1]
+
+    @property
+    def form(self) -> str:
+        """How the basis is presented: "echelon" (the lead block in reduced echelon form),
+        "pivoted" (its best-conditioned entries an identity), "orthonormal" or "empty"."""
+        return self._presented[2]
 
     def blocks(self) -> dict[str, np.ndarray]:
         return self.layout.split(self.basis, axis=0)
@@ -302,11 +283,16 @@ class SolutionSpace:
         else:
             complement = BZ
         work = be.to_float(complement)
-        if not be.exact and self._matrix is not None:
+        return Subspace(name, zero, nonzero, work.shape[1], self.layout, self, work)
+
+    def _finish(self, work: np.ndarray, zero: tuple[str, ...], nonzero: tuple[str, ...]) -> tuple[np.ndarray, float, str]:
+        """A subspace's presented basis (FGM units), its condition and form, from its basis in
+        work coordinates."""
+        if not self._backend.exact and self._matrix is not None:
             work = self._onto_zero_space(work, zero)
         basis, condition, form = self._present(work * self._scale[:, None], nonzero)
         basis.setflags(write=False)
-        return Subspace(name, zero, nonzero, basis.shape[1], basis, self.layout, condition, form)
+        return basis, condition, form
 
     def _onto_zero_space(self, V: np.ndarray, zero: tuple[str, ...]) -> np.ndarray:
         """V (work coordinates) moved onto {Phi* dphi = 0, Z = 0} exactly, by the least correction
