@@ -24,6 +24,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import InputError
+from .stiffness import block_diagonal
 
 __all__ = ["FrictionCones", "cones_for", "boundary_notes", "ON_BOUNDARY"]
 
@@ -62,13 +63,7 @@ class FrictionCones:
     @cached_property
     def _wrenches(self) -> np.ndarray:
         """(6n, c): the block-diagonal B_i^T, taking fc to every contact's 6-D frame wrench."""
-        sizes = self.sizes
-        out = np.zeros((6 * len(sizes), sum(sizes)))
-        start = 0
-        for i, B in enumerate(self.B):
-            out[6 * i : 6 * i + 6, start : start + B.shape[0]] = B.T
-            start += B.shape[0]
-        return out
+        return block_diagonal([B.T for B in self.B])
 
     def parts(self, fc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(f_n (n,), |f_t| (n,), m_n (n,)) of the contact forces ``fc`` (c,)."""

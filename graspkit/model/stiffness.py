@@ -47,29 +47,18 @@ def as_stiffness(value, *, name: str, block_sizes: Sequence[int], allow_zero: bo
         "or a full {n}x{n} matrix"
     ).format(n=n, per=f", a vector of length {len(sizes)} (one value per contact)" if len(sizes) not in (n, 1) else "")
     matrix = _to_matrix(value, name=name, sizes=sizes, forms=forms)
-    diagonal = np.diagonal(matrix)
-    if matrix.size and np.count_nonzero(matrix) == np.count_nonzero(diagonal):  # diagonal (a nan counts): O(n) checks
-        if not np.all(np.isfinite(diagonal)):
-            raise StiffnessError(f"{name} has non-finite entries (nan or inf); expected finite values")
-        low, high = float(diagonal.min()), float(diagonal.max())
-        if low == high == 0.0:
-            if not allow_zero:
-                raise StiffnessError(f"{name} is zero; a stiffness must be positive definite")
-        else:
-            _check_definite(name, low, high, allow_zero)
-        matrix = np.ascontiguousarray(matrix, dtype=float)
-        matrix.setflags(write=False)
-        return matrix
     if not np.all(np.isfinite(matrix)):
         raise StiffnessError(f"{name} has non-finite entries (nan or inf); expected finite values")
     scale = float(np.max(np.abs(matrix))) if matrix.size else 0.0
     if n and scale == 0.0 and not allow_zero:
         raise StiffnessError(f"{name} is zero; a stiffness must be positive definite")
-    if n and np.max(np.abs(matrix - matrix.T)) > _SYMMETRY_RTOL * scale:
-        raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
     if n and scale > 0.0:
-        low, high = _extreme_eigenvalues(0.5 * (matrix + matrix.T), sizes)
-        _check_definite(name, low, high, allow_zero)
+        symmetric = matrix
+        if np.count_nonzero(matrix) != np.count_nonzero(np.diagonal(matrix)):  # not diagonal: check symmetry
+            if np.max(np.abs(matrix - matrix.T)) > _SYMMETRY_RTOL * scale:
+                raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
+            symmetric = 0.5 * (matrix + matrix.T)
+        _check_definite(name, *_extreme_eigenvalues(symmetric, sizes), allow_zero)
     matrix = np.ascontiguousarray(matrix, dtype=float)
     matrix.setflags(write=False)
     return matrix

@@ -69,14 +69,13 @@ def contact_frames(normals, tangents, *, frames: str, planar: bool) -> np.ndarra
     n = np.asarray(normals, dtype=float).reshape(-1, 3)
     if frames == "world":
         return np.tile(np.eye(3), (n.shape[0], 1, 1))
-    if planar:
+    if planar:  # n in the XY plane, then z x n, then z
         n = n * [1.0, 1.0, 0.0]
+        n = n / np.linalg.norm(n, axis=1, keepdims=True)
         z = np.broadcast_to([0.0, 0.0, 1.0], n.shape)
-    else:
-        t = np.asarray(tangents, dtype=float).reshape(-1, 3)
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    if planar:
         return np.stack([n, cross(z, n), z], axis=2)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    t = np.asarray(tangents, dtype=float).reshape(-1, 3)
     t = t - np.einsum("ij,ij->i", t, n)[:, None] * n
     t = t / np.linalg.norm(t, axis=1, keepdims=True)
     return np.stack([n, t, cross(n, t)], axis=2)

@@ -15,8 +15,7 @@ from .mjcf import subtree as _subtree
 from .refine import refine
 from .vectors import cross
 
-__all__ = ["DetectedContact", "detect_contacts", "moved_bodies", "normal_stiffness", "normal_stiffnesses", "pair_wrench",
-           "pair_wrenches"]
+__all__ = ["DetectedContact", "detect_contacts", "moved_bodies", "normal_stiffnesses", "pair_wrench", "pair_wrenches"]
 
 _OBJ = mujoco.mjtObj
 #: the detection margin graspkit accepts, as a fraction of the model's extent
@@ -42,16 +41,12 @@ class DetectedContact:
     impedance: float = float("nan")  # the constraint impedance d there (efc_KBIP)
 
 
-def normal_stiffness(m: mujoco.MjModel, d: mujoco.MjData, c: "DetectedContact") -> tuple[float, str]:
-    """MuJoCo's incremental normal stiffness of contact ``c`` [N/m]: with solref = (-K, -B) it
-    pushes with K depth / ((1 - d) A) at rest (A the normal row's efc_diagA, d its impedance), so
-    the stiffness is K / ((1 - d) A). A and d come from the model's own contact of the same geom
-    pair in ``d`` (the reference state), else from the detection pass. Returns (k, where from)."""
-    return normal_stiffnesses(m, d, [c])[0]
-
-
 def normal_stiffnesses(m: mujoco.MjModel, d: mujoco.MjData, contacts) -> list[tuple[float, str]]:
-    """:func:`normal_stiffness` of every contact, from one look at MuJoCo's contacts."""
+    """MuJoCo's incremental normal stiffness of every contact [N/m], with where it came from:
+    with solref = (-K, -B) a contact pushes with K depth / ((1 - d) A) at rest (A the normal row's
+    efc_diagA, d its impedance), so the stiffness is K / ((1 - d) A). A and d come from the model's
+    own first contact of the same geom pair in ``d`` (the reference state), else from the detection
+    pass."""
     ncon = d.ncon
     first: dict[tuple[int, int], int] = {}  # geom pair, either order -> its first contact's efc address
     for g1, g2, efc in zip(d.contact.geom1[:ncon].tolist(), d.contact.geom2[:ncon].tolist(),

@@ -42,6 +42,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError
+from ..model.stiffness import block_diagonal
 from .contact_models import selection
 from .derivatives import Tree, force_derivative
 from .rolling import RollingContacts
@@ -136,12 +137,7 @@ def material_contacts(model, data, contacts, frames, models) -> list[MaterialCon
 
 def selections(contacts: list[MaterialContact]) -> np.ndarray:
     """(c, 6 n): every contact's component selection B_i, block diagonal (fc = B [F_1; M_1; ...])."""
-    B = np.zeros((sum(c.size for c in contacts), 6 * len(contacts)))
-    start = 0
-    for i, c in enumerate(contacts):
-        B[start : start + c.size, 6 * i : 6 * i + 6] = c.B
-        start += c.size
-    return B
+    return block_diagonal([c.B for c in contacts])
 
 
 class _Batch:

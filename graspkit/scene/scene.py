@@ -94,9 +94,7 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     until the template's next one)."""
     if template is not None:  # the template's structure and source data, reused (reset)
         m = template.source_model
-        if "structure" not in template.derived:
-            template.derived["structure"] = _structure(spec, m)
-        obj, obj_tree, other_joints, hand = template.derived["structure"]
+        obj, obj_tree, other_joints, hand = _once(template, "structure", lambda: _structure(spec, m))
         d = template.source_data
         mujoco.mj_resetData(m, d)
     else:
@@ -137,16 +135,20 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
     hand_new = tuple(mapping[j] for j in hand)
     if spec.planar:
         _check_planar(spec, am, ad, qpos, hand_new)
-    if template is None or "moved" not in template.derived:
-        moved = moved_bodies(am, hand_new)
-        if template is not None:
-            template.derived["moved"] = moved
-    else:
-        moved = template.derived["moved"]
+    moved = _once(template, "moved", lambda: moved_bodies(am, hand_new))
     contacts = detect_contacts(spec, am, ad, qpos, obj_tree, moved, notes)
     scene = Scene(spec, m, d, am, ad, obj, hand_new, tuple(chain), qpos, contacts, notes, mjspec)
     scene.reset()
     return scene
+
+
+def _once(template, key: str, compute: Callable):
+    """``compute()``, kept in the template (when there is one) for its next scenes."""
+    if template is None:
+        return compute()
+    if key not in template.derived:
+        template.derived[key] = compute()
+    return template.derived[key]
 
 
 def _structure(spec, m) -> tuple[int, set, list[int], list[int]]:
