@@ -79,28 +79,27 @@ def pair_wrenches(m: mujoco.MjModel, d: mujoco.MjData, pairs, points) -> tuple[n
     over MuJoCo's contacts: (F, M), each of shape (len(pairs), 3)."""
     n, ncon = len(pairs), d.ncon
     F, M = np.zeros((n, 3)), np.zeros((n, 3))
-    con = d.contact
-    of_pair: dict[tuple[int, int], list[tuple[int, float]]] = {}
-    for i, (hand, obj) in enumerate(pairs):  # the sign: +1 where the object is geom2
-        of_pair.setdefault((int(hand), int(obj)), []).append((i, 1.0))
-        of_pair.setdefault((int(obj), int(hand)), []).append((i, -1.0))
-    rows, cols, signs = [], [], []
-    for k, (g1, g2, efc) in enumerate(zip(con.geom1[:ncon].tolist(), con.geom2[:ncon].tolist(),
-                                          con.efc_address[:ncon].tolist())):
-        if efc >= 0:
-            for i, sign in of_pair.get((g1, g2), ()):
-                rows.append(i), cols.append(k), signs.append(sign)
-    if not rows:
+    if n == 0 or ncon == 0:
         return F, M
+    con = d.contact
+    g1, g2 = con.geom1[:ncon][None, :], con.geom2[:ncon][None, :]
+    ends = np.asarray(pairs, dtype=int).reshape(n, 2)
+    hand, obj = ends[:, :1], ends[:, 1:]
+    forward = (g1 == hand) & (g2 == obj)  # the sign: +1 where the object is geom2
+    ours = (forward | ((g1 == obj) & (g2 == hand))) & (con.efc_address[:ncon] >= 0)[None, :]
+    rows, cols = np.nonzero(ours)  # each pair's contacts in contact order
+    if not rows.size:
+        return F, M
+    signs = np.where(forward[rows, cols], 1.0, -1.0)
     f6 = np.zeros((len(cols), 6))
-    for j, k in enumerate(cols):
+    for j, k in enumerate(cols.tolist()):
         mujoco.mj_contactForce(m, d, k, f6[j])
     axes = con.frame[cols].reshape(-1, 3, 3)
-    sign = np.array(signs)[:, None]
+    sign = signs[:, None]
     Fk = sign * np.einsum("kji,kj->ki", axes, f6[:, :3])  # frame^T f acts on geom2
     Tk = sign * np.einsum("kji,kj->ki", axes, f6[:, 3:])
     lever = con.pos[cols] - np.asarray(points, dtype=float).reshape(-1, 3)[rows]
-    np.add.at(F, rows, Fk)  # in contact order, as a running sum
+    np.add.at(F, rows, Fk)  # each pair's in contact order, as a running sum
     np.add.at(M, rows, Tk + cross(lever, Fk))
     return F, M
 

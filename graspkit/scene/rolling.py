@@ -30,9 +30,10 @@ from ..errors import InputError, SceneError, SpecError
 from ..model.stiffness import STICKING_RATIO, as_stiffness, sticking, sticking_rows, sticking_structure
 from .detection import DetectedContact
 from .refine import refine
+from .vectors import cross, skew
 
-__all__ = ["CLOSED_FORM", "RollingContacts", "rotation_between", "rolling_contacts", "sticking_stiffness",
-           "nearest_contact", "normal_components"]
+__all__ = ["CLOSED_FORM", "RollingContacts", "rotation_between", "rotations_between", "rolling_contacts",
+           "sticking_stiffness", "nearest_contact", "nearest_contacts", "normal_components"]
 
 _G = mujoco.mjtGeom
 #: geom types whose pairs MuJoCo's collider computes in closed form
@@ -43,29 +44,44 @@ _ROUND = {int(_G.mjGEOM_SPHERE), int(_G.mjGEOM_CAPSULE)}  # what refine.py pairs
 DETECTION_MARGIN = 1e-2
 
 
+def rotations_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n, 3, 3): the smallest rotation taking each unit vector ``a[i]`` to ``b[i]`` (shapes (n, 3))."""
+    c = np.einsum("ij,ij->i", a, b)
+    if np.any(c <= -1.0 + 1e-12):
+        raise SceneError("a rolling contact's normal turned over (more than 180 degrees from the reference)")
+    vx = skew(cross(a, b))
+    return np.eye(3) + vx + (vx @ vx) / (1.0 + c)[:, None, None]
+
+
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation taking the unit vector ``a`` to the unit vector ``b``."""
-    v = np.cross(a, b)
-    c = float(a @ b)
-    if c <= -1.0 + 1e-12:
-        raise SceneError("a rolling contact's normal turned over (more than 180 degrees from the reference)")
-    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+    return rotations_between(np.asarray(a, float)[None], np.asarray(b, float)[None])[0]
+
+
+def nearest_contacts(d: mujoco.MjData, hand_geoms, object_geoms, points) -> tuple[np.ndarray, np.ndarray]:
+    """For each geom pair i, the index into ``d.contact`` of its MuJoCo contact nearest
+    ``points[i]`` (-1 where the pair has none) and that contact's normal into the object (zero
+    where none): shapes (n,) and (n, 3), from one pass over MuJoCo's contacts."""
+    ncon, n = d.ncon, len(hand_geoms)
+    if ncon == 0 or n == 0:
+        return np.full(n, -1), np.zeros((n, 3))
+    con = d.contact
+    g1, g2 = con.geom1[:ncon][None, :], con.geom2[:ncon][None, :]
+    hand, obj = np.asarray(hand_geoms, int)[:, None], np.asarray(object_geoms, int)[:, None]
+    ours = ((g1 == hand) & (g2 == obj)) | ((g1 == obj) & (g2 == hand))  # (n, ncon)
+    gap = np.sum((con.pos[:ncon][None, :, :] - np.asarray(points, float)[:, None, :]) ** 2, axis=2)
+    gap[~ours] = np.inf
+    k = np.argmin(gap, axis=1)  # the first of equal gaps, as a scan in contact order keeps
+    found = ours[np.arange(n), k]
+    normals = con.frame[k, :3] * np.where(con.geom2[k] == obj[:, 0], 1.0, -1.0)[:, None]
+    return np.where(found, k, -1), np.where(found[:, None], normals, 0.0)
 
 
 def nearest_contact(d: mujoco.MjData, hand_geom: int, object_geom: int, point: np.ndarray):
     """(MuJoCo's contact of the geom pair nearest ``point``, its normal into the object) among
-    ``d.contact``, or None when the pair has none."""
-    best, where = None, np.inf
-    for k in range(d.ncon):
-        con = d.contact[k]
-        if {int(con.geom1), int(con.geom2)} == {hand_geom, object_geom}:
-            gap = float(np.sum((np.array(con.pos) - point) ** 2))
-            if gap < where:
-                best, where = con, gap
-    if best is None:
-        return None
-    return best, np.array(best.frame[:3]) * (1.0 if int(best.geom2) == object_geom else -1.0)
+    ``d.contact``, or None when the pair has none (:func:`nearest_contacts` of one pair)."""
+    k, normals = nearest_contacts(d, [hand_geom], [object_geom], np.asarray(point, float)[None])
+    return None if k[0] < 0 else (d.contact[int(k[0])], normals[0])
 
 
 def normal_components(mc, normal) -> np.ndarray:
@@ -103,6 +119,12 @@ class RollingContacts:
         self.margin = max(float(margin), DETECTION_MARGIN * float(m.stat.extent))
         self._geoms = sorted({g for c in self.detected for g in (c.hand_geom, c.object_geom)})
         self.normal_ref = np.array([c.normal for c in self.detected])
+        cs = self.detected
+        self._hand_geoms, self._object_geoms = [c.hand_geom for c in cs], [c.object_geom for c in cs]
+        self._object_bodies = [c.object_body for c in cs]
+        self._r_object = np.array([mc.r_object for mc in self.contacts]).reshape(-1, 3, 1)
+        self._cylinders = [i for i, c in enumerate(cs) if _CYLINDER in (int(m.geom_type[c.hand_geom]),
+                                                                        int(m.geom_type[c.object_geom]))]
 
     # --- detection -------------------------------------------------------------------------
     def _collide(self) -> None:
@@ -127,35 +149,32 @@ class RollingContacts:
         """(points (n, 3), normals (n, 3) into the object) at the current kinematics."""
         m, d = self.kin.model, self.kin.data
         self._collide()
-        points, normals = np.zeros((len(self.detected), 3)), np.zeros((len(self.detected), 3))
-        for i, (c, mc) in enumerate(zip(self.detected, self.contacts)):
-            body = c.object_body
-            found = nearest_contact(d, c.hand_geom, c.object_geom, d.xpos[body] + d.xmat[body].reshape(3, 3) @ mc.r_object)
-            if found is None:
-                raise SceneError(f"conventions.contact = 'rolling': {self.names[i]} separated within a difference step "
-                                 "(raise contacts.margin or lower extraction.step)")
-            con, n = found
-            tangent = np.array(con.frame[3:6]) * float(n @ con.frame[:3])
-            here = DetectedContact(c.hand_body, c.object_body, c.hand_geom, c.object_geom, np.array(con.pos), n,
-                                   tangent, float(con.dist), c.solref)
-            if _CYLINDER in (int(m.geom_type[c.hand_geom]), int(m.geom_type[c.object_geom])):
-                exact = refine(m, d, here)
-                if exact is None:
-                    raise SceneError(f"conventions.contact = 'rolling': {self.names[i]} is not a cylinder side contact "
-                                     "in closed form at a difference step (a rim or cap contact): use conventions.contact "
-                                     "= 'material'")
-                here = exact
-            points[i], normals[i] = here.point, here.normal
+        cs, bodies = self.detected, self._object_bodies
+        material = d.xpos[bodies] + (d.xmat[bodies].reshape(-1, 3, 3) @ self._r_object)[..., 0]
+        k, normals = nearest_contacts(d, self._hand_geoms, self._object_geoms, material)
+        if np.any(k < 0):
+            raise SceneError(f"conventions.contact = 'rolling': {self.names[int(np.argmax(k < 0))]} separated within a "
+                             "difference step (raise contacts.margin or lower extraction.step)")
+        points = d.contact.pos[k].copy()
+        for i in self._cylinders:  # MuJoCo's cylinder collider is iterative: its side contacts in closed form
+            c, con = cs[i], d.contact[int(k[i])]
+            tangent = np.array(con.frame[3:6]) * float(normals[i] @ con.frame[:3])
+            exact = refine(m, d, DetectedContact(c.hand_body, c.object_body, c.hand_geom, c.object_geom, points[i].copy(),
+                                                 normals[i].copy(), tangent, float(con.dist), c.solref))
+            if exact is None:
+                raise SceneError(f"conventions.contact = 'rolling': {self.names[i]} is not a cylinder side contact "
+                                 "in closed form at a difference step (a rim or cap contact): use conventions.contact "
+                                 "= 'material'")
+            points[i], normals[i] = exact.point, exact.normal
         return points, normals
 
     def frames(self, normals: np.ndarray) -> np.ndarray:
         """(n, 3, 3) the contact frames R_c at the current kinematics (see the module doc)."""
-        d = self.kin.data
-        out = np.zeros((len(self.contacts), 3, 3))
-        for i, (mc, n) in enumerate(zip(self.contacts, normals)):
-            turn = d.xmat[mc.object_body].reshape(3, 3) @ self.kin.R_object_ref[mc.object_body].T
-            out[i] = rotation_between(turn @ self.normal_ref[i], n) @ turn @ mc.frame
-        return out
+        d, cs = self.kin.data, self.contacts
+        bodies = [mc.object_body for mc in cs]
+        turn = d.xmat[bodies].reshape(-1, 3, 3) @ np.array([self.kin.R_object_ref[b].T for b in bodies])
+        a = (turn @ self.normal_ref[..., None])[..., 0]
+        return rotations_between(a, np.asarray(normals, float)) @ turn @ np.array([mc.frame for mc in cs])
 
 
 def rolling_contacts(spec, scene, kin, material) -> RollingContacts | None:

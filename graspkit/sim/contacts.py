@@ -43,7 +43,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..scene.detection import pair_wrenches
 from ..scene.grasp import Grasp
-from ..scene.rolling import nearest_contact, rotation_between
+from ..scene.rolling import nearest_contacts, rotations_between
 from .modes import ConstrainedModes, tangent_stiffness
 from .pairs import contact_pairs_model
 from .settle import Replay, deviations
@@ -90,10 +90,8 @@ class ContactReplay(SpringReplay):
     def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = PERIODS,
                  tolerance: float = SETTLE_TOLERANCE, noslip: int = NOSLIP_ITERATIONS, **kwargs):
         if grasp.model.actuation.rigid:
-            raise SimulationError(
-                f"contacts mode replays chains on free joints; the actuation {grasp.model.actuation.describe()} ties "
-                "the joints to the synergy (use spring mode)"
-            )
+            raise SimulationError(f"contacts mode replays chains on free joints; the actuation "
+                                  f"{grasp.model.actuation.describe()} ties the joints to the synergy (use spring mode)")
         self.impedance, self.friction, self.noslip = impedance, friction, int(noslip)
         self.rolling = grasp.spec.conventions.contact == "rolling"
         Kn, A, normals = sticking_system(grasp)
@@ -109,6 +107,7 @@ class ContactReplay(SpringReplay):
         # the rolling model: what sticking determines is compared, the rest reported beside
         self.determinate = Determinate(A, normals, grasp.model.J.shape[1]) if self.rolling else None
         self.retried = 0  # replays run again at the fine step
+        self._pair_list, self._pair_geoms = _pair_geoms(grasp, self.contacts)
         self.notes.extend(_notes(grasp, self.rolling, self.determinate))
 
     def settings(self) -> str:
@@ -253,14 +252,11 @@ class ContactReplay(SpringReplay):
         of MuJoCo's own contact (:mod:`graspkit.scene.rolling`) about its point. MuJoCo applies
         the forces itself; nothing is added to ``qfrc``."""
         m, d = self.model, self.data
-        scene = self.grasp.scene
-        frames = []
-        for c, mc in zip(scene.contacts, self.contacts):
-            Rc, p_o = self.forces.contact_frame(mc)
-            frames.append(mujoco_contact_frame(d, c, mc, Rc, p_o) if self.rolling else (Rc, p_o))
-        F, M = pair_wrenches(m, d, [(c.hand_geom, c.object_geom) for c in scene.contacts], [p for _, p in frames])
-        return np.concatenate([mc.B @ np.concatenate([Rc.T @ f, Rc.T @ t])
-                               for (Rc, _), f, t, mc in zip(frames, F, M, self.contacts)])
+        Rc, p_o = self.forces.now()[:2]
+        if self.rolling:
+            Rc, p_o = mujoco_frames(d, *self._pair_geoms, Rc, p_o)
+        F, M = pair_wrenches(m, d, self._pair_list, p_o)
+        return self.forces.components(Rc, F, M)
 
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
         return qfrc[self.dofs] + self.data.qfrc_constraint[self.dofs]
@@ -303,12 +299,27 @@ def _notes(grasp: Grasp, rolling: bool, determinate) -> list[str]:
     return notes
 
 
-def mujoco_contact_frame(d: mujoco.MjData, c, mc, Rc: np.ndarray, p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(R_c, point) of the rolling model for MuJoCo's contact of the pair of ``c`` nearest the
-    material point ``p_o`` (:mod:`graspkit.scene.rolling`); ``Rc`` is the object-attached frame."""
-    found = nearest_contact(d, c.hand_geom, c.object_geom, p_o)
-    if found is None:
-        return Rc, p_o  # the pair separated: no force, the frame does not matter
-    con, n = found
-    turn = Rc @ mc.frame.T  # R_o R_o(0)^T
-    return rotation_between(turn @ np.asarray(c.normal), n) @ Rc, np.array(con.pos)
+def _pair_geoms(grasp: Grasp, contacts) -> tuple[list, tuple]:
+    """The grasp's (hand geom, object geom) pairs, and for :func:`mujoco_frames` the hand geoms,
+    the object geoms and each reference normal in its material contact frame's axes."""
+    cs = grasp.scene.contacts
+    pairs = [(c.hand_geom, c.object_geom) for c in cs]
+    normals = np.array([mc.frame.T @ np.asarray(c.normal, float) for c, mc in zip(cs, contacts)])
+    return pairs, ([h for h, _ in pairs], [o for _, o in pairs], normals)
+
+
+def mujoco_frames(d: mujoco.MjData, hand_geoms, object_geoms, normal_ref: np.ndarray, Rc: np.ndarray,
+                  p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R_c, points) of the rolling model (:mod:`graspkit.scene.rolling`): each contact's object-
+    attached frame ``Rc`` turned from its reference normal (``normal_ref``, in the frame's axes)
+    onto the normal of MuJoCo's contact of its geom pair nearest the material point ``p_o``,
+    about that contact's point. Where a pair has separated (no force) ``Rc`` and ``p_o`` stay."""
+    k, n = nearest_contacts(d, hand_geoms, object_geoms, p_o)
+    found = k >= 0
+    if not found.any():
+        return Rc, p_o
+    a = (Rc[found] @ normal_ref[found][..., None])[..., 0]  # the reference normal, carried by the object
+    Rc, p_o = Rc.copy(), p_o.copy()
+    Rc[found] = rotations_between(a, n[found]) @ Rc[found]
+    p_o[found] = d.contact.pos[k[found]]
+    return Rc, p_o

@@ -106,6 +106,12 @@ class SpringForces:
         local = np.concatenate([RcT @ (p_h - p_o)[..., None], RcT @ rel[..., None]], axis=1)  # (n, 6, 1)
         return self._B @ local.reshape(-1)
 
+    def components(self, Rc: np.ndarray, F: np.ndarray, M: np.ndarray) -> np.ndarray:
+        """fc (c,) of world forces ``F`` and moments ``M`` (n, 3) on the object, in the frames ``Rc``
+        (n, 3, 3): the components each contact's model keeps."""
+        RcT = Rc.transpose(0, 2, 1)
+        return self._B @ np.concatenate([RcT @ F[..., None], RcT @ M[..., None]], axis=1).reshape(-1)
+
     def apply(self, fc: np.ndarray, qfrc: np.ndarray, now=None) -> None:
         """Add the generalized forces of the contact forces ``fc`` (c,) to ``qfrc`` (nv,): fc on
         the object at its material points, -fc on the hand links at theirs (at the object's for
