@@ -32,13 +32,15 @@ def test_the_rolling_seed_synergy_grasp_agrees_with_mujoco_to_second_order():
 
 def test_the_fully_actuated_rolling_seed_settles_at_a_larger_amplitude_too():
     """At amplitude 1e-2 closing one joint sets up an oscillation that the coarse step keeps
-    alive: the replay is run again at the fine one and then agrees."""
+    alive: the replay is run again at the fine one and then agrees. The third joint input's dfc
+    had order 1.79 at a time step of 0.1 / omega_max (its error at amplitude 1e-2 was the replay's)."""
     grasp = load_grasp(MODELS / "seed_power_grasp_rolling.toml", progress=lambda s: None)
     replay = ContactReplay(grasp)
-    cases = [c for c in unit_cases(grasp) if c[0] in ("dsigma_r[0]", "dw[2]")]
+    cases = [c for c in unit_cases(grasp) if c[0] in ("dsigma_r[0]", "dsigma_r[2]", "dw[2]")]
     v = validate(grasp, mode="contacts", replay=replay, cases=cases)
     assert v.all_settled and not v.disagreements()
     assert min(o for c in v.cases for k, o in c.order.items() if k in ("fc", "u") and o is not None) >= 1.8
+    assert all(c.order[k] is not None for c in v.cases for k in ("fc", "u"))
 
 
 def test_the_material_point_model_is_told_how_far_it_is_from_mujocos_mechanics(capsys):
@@ -71,8 +73,7 @@ def test_the_rolling_tripod_agrees_on_what_sticking_determines():
         for var in ("fc", "u"):
             errs, order = case.relative_error[var], case.order[var]
             if errs is not None and order is not None:  # None: every error is within the replay's resolution
-                # the pinch synergy's du flattens at 6e-5 relative (5e-10 m): order 1.3
-                assert order >= (1.25 if (case.label, var) == ("dsigma_r[1]", "u") else 1.8), (case.label, var, order)
+                assert order >= 1.8, (case.label, var, order)
     # the synergy inputs and the moments about x and y agree to second order
     cases = {c.label: c for c in v.cases}
     for label in ("dsigma_r[0]", "dsigma_r[1]", "dw[3]", "dw[4]"):
@@ -102,6 +103,12 @@ def test_the_shadow_hands_fingertip_grasp_agrees_with_mujoco_to_second_order():
         for var in ("fc", "u"):
             assert case.relative_error[var][-1] <= 1e-2, (case.label, var)
             assert case.order[var] is not None and case.order[var] >= 1.8, (case.label, var, case.order[var])
+    # closing the hand at amplitude 1e-2 keeps up a creep whose damping by the replay holds a
+    # residual above the tolerance: the run settles into it, well within its window
+    _, _, closing = next(c for c in unit_cases(grasp) if c[0] == "dsigma_r[0]")
+    out = replay.run(dref=1e-2 * closing)
+    assert out.settle.settled and out.settle.time < 0.5 * replay.window
+    assert np.linalg.norm(out.creep["fc"]) > 0
 
 
 def test_a_track_gives_back_the_state_of_any_recorded_step():

@@ -23,13 +23,13 @@ the same simulated time (its state at every step is kept, :mod:`graspkit.sim.tra
 reference does by itself cancels whenever a run ends. It settles by spring mode's criterion
 within a window of ``periods`` of the slowest mode, watching the velocity it adds to the
 baseline's at the same time, with a floor: a run counts as settled once it moves no more than
-:data:`DRIFT` times the baseline does at the end of its window. The creep a run's input adds (how
-fast its difference to the baseline still changes at its end, times its time) comes with it, and
-errors below twice the smaller of that and the baseline's own motion over the window (the
-replay's ``resolution``) are not resolved. For the rolling model the velocity that must die out
-is its part in the motions sticking allows, and a validation compares what sticking determines
-(:mod:`graspkit.sim.sticking`). A run that does not settle at the coarse step is run again at a
-finer one.
+:data:`DRIFT` times the baseline does at the end of its window. Once that velocity is steady (a
+creep), the residual it waits for excludes graspkit's damping of it, the force that holds a
+steady creep. The creep a run's input adds (how fast its difference to the baseline still
+changes at its end, times its time) comes with it, and errors below twice that are not resolved.
+For the rolling model the velocity that must die out is its part in the motions sticking allows,
+and a validation compares what sticking determines (:mod:`graspkit.sim.sticking`). A run that
+does not settle at the coarse step is run again at a finer one.
 
 Joint and synergy springs and the external wrench are those of spring mode
 (:class:`graspkit.sim.springs.SpringReplay`).
@@ -62,12 +62,15 @@ LIMITATIONS_ROLLING = (
     "contacts mode, rolling-contact model: graspkit predicts MuJoCo's contact mechanics (re-detected points and "
     "normals, sticking friction); responses are differences to a baseline run without the input"
 )
-#: defaults under which the bundled models agree (see the README's contacts-mode section)
-PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-6, 20
+#: defaults under which the bundled models agree (see the README's contacts-mode section). The settle
+#: tolerance: MuJoCo's replays keep slow decays (0.13 s on the tripod, ten time constants of its slowest
+#: mode) that the steady-creep test passed unfinished at 1e-6 (5e-5 of the pinch synergy's du there);
+#: at 1e-8 some runs do not settle within the window
+PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-7, 20
 RESOLUTION = ("replay resolution: runs are compared with the baseline at their own time; MuJoCo's regularized "
-              "friction creeps, and errors below 2 x the smaller of what the reference does by itself over the window "
-              "and the creep a run's input adds by its end (each case's 'creep' line) stay out of the order fit; the "
-              "reference's own, doubled: ")
+              "friction creeps, and errors below 2 x the creep a run's input adds by its end (each case's 'creep' line) "
+              "stay out of the order fit; the reference's own motion over the window, doubled (the bound for a run "
+              "that reports no creep): ")
 #: a run settles once it moves no more than this many times the baseline run after its window
 DRIFT = 2.0
 #: a run has settled into a steady creep once the velocity it adds changes by less than the
@@ -75,8 +78,10 @@ DRIFT = 2.0
 STEADY = (1.0, 0.618)
 STEADY_EVERY = 16  # steps between those checks (each costs four velocity look-ups)
 #: the time step, times 1 / omega of the fastest mode with sticking contacts (the fine one after a
-#: replay that did not settle)
-STEP_FRACTION, FINE_STEP_FRACTION = 0.1, 0.02
+#: replay that did not settle). At 0.1 the replays carry a first-order error of their own (the tripod's
+#: pinch synergy: du 4e-10 m from amplitude 3e-3 down, order 1.3; the seed's third joint input: dfc
+#: order 1.79); at 0.03 and 0.02 the errors fall with the amplitude squared
+STEP_FRACTION, FINE_STEP_FRACTION = 0.03, 0.01
 
 
 class ContactReplay(SpringReplay):
@@ -86,6 +91,7 @@ class ContactReplay(SpringReplay):
     drift) within a window of ``periods`` of the slowest mode."""
 
     mode = "contacts"
+    _steady = False  # the last settling check found a steady creep
 
     def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = PERIODS,
                  tolerance: float = SETTLE_TOLERANCE, noslip: int = NOSLIP_ITERATIONS, **kwargs):
@@ -194,6 +200,7 @@ class ContactReplay(SpringReplay):
         :data:`STEADY` spans (a steady creep: its effect is the run's ``creep``); for the rolling
         model the part in the motions sticking allows (motion against sticking is creep, which a
         validation does not compare, :mod:`graspkit.sim.sticking`)."""
+        self._steady = False
         base = self._tracks.get(self.timestep) if self._track is not None else None
         if base is None:
             return self._allowed(v)
@@ -205,7 +212,12 @@ class ContactReplay(SpringReplay):
         change = [added - self._allowed(self._track.velocity(t - s / self.omega_min, step)[self.dofs]
                                         - base.velocity(t - s / self.omega_min, step)[self.dofs]) for s in STEADY]
         change = np.maximum(*np.abs(change))
-        return change if np.max(change) < np.max(np.abs(added)) else added
+        self._steady = bool(np.max(change) < np.max(np.abs(added)))
+        return change if self._steady else added
+
+    def settling_residual(self, r: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The force a run waits to vanish: the residual, less in a steady creep the damping that holds it."""
+        return r - self.C @ v if self._steady else r
 
     def _allowed(self, v: np.ndarray) -> np.ndarray:
         return v if self.determinate is None or self.determinate.trivial else self.determinate.motions @ v

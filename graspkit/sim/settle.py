@@ -55,7 +55,8 @@ class Replay:
 
 class Stepper(Protocol):
     """What :func:`settle` needs of a replay (and, optionally, ``settling_velocity(v)``: the part
-    of the velocity that must die out, all of it by default)."""
+    of the velocity that must die out, all of it by default; ``settling_residual(r, v)``: the
+    force that must vanish, the residual ``r`` itself by default)."""
 
     tolerance: float
     max_time: float
@@ -95,6 +96,7 @@ def settle(
     max_steps = int(np.ceil(stepper.max_time / stepper.timestep)) + 1
     budget = float(getattr(stepper, "budget", REPLAY_BUDGET))
     watch = getattr(stepper, "settling_velocity", None)  # the part of the velocity that must die out
+    unbalanced = getattr(stepper, "settling_residual", None)  # and the force that must vanish
     while t < stepper.max_time and steps < max_steps:
         if steps % 64 == 0 and _time.perf_counter() - start > budget:
             raise SimulationError(f"the replay ran out of its wall-clock budget of {budget:g} s at t = {t:.4g} s of at most "
@@ -109,7 +111,7 @@ def settle(
             next_frame += frame_every or 0.0
         ev = velocity / stepper.omega_min
         if ev <= tol:
-            ex = stepper.implied_displacement(r)
+            ex = stepper.implied_displacement(r if unbalanced is None else unbalanced(r, v))
             if ex <= tol and steps > 0:
                 settled = True
                 break

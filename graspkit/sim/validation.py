@@ -12,9 +12,9 @@ unit input (the norm of its rows of the canonical form, times the amplitude): th
 error is None, and the absolute error (the simulated deviation itself) still has an order, so
 that e.g. replaying a kinematic grasp displacement shows dfc = O(a^2). Errors below
 ``precision`` times ||pred|| (times the reach, for a negligible prediction), or, in contacts
-mode, below :data:`CREEP` times the smaller of two measures of MuJoCo's creep (what the reference
-does by itself over the window, the replay's ``resolution``, and what the run's input adds by its
-end, :mod:`graspkit.sim.track`), are the replay's resolution and stay out of the order fit; a
+mode, below :data:`CREEP` times the creep the run's input adds by its end
+(:mod:`graspkit.sim.track`; the reference's own motion over the window, the replay's
+``resolution``, for a run without one), are the replay's resolution and stay out of the order fit; a
 variable whose errors are all below it gets order None ("linear to the replay's precision").
 
 Amplitude units: the reference input in its own units (dsigma_r: the synergy's [rad]); dw in units of the grasp's force
@@ -50,8 +50,8 @@ NEGLIGIBLE = 1e-6
 SMALL_SHARE = 1e-3
 #: relative errors below this are the replay's resolution (see the module doc)
 PRECISION = 1e-6
-#: contacts mode: errors below this many times the creep a run's input adds (or, if smaller, the
-#: replay's resolution) are not resolved
+#: contacts mode: errors below this many times the creep a run's input adds (the replay's
+#: resolution where a run reports none) are not resolved
 CREEP = 2.0
 #: the verdict "wrong" (Validation.disagreements): order below this and relative error above that
 WRONG_ORDER, WRONG_ERROR = 1.5, 1e-3
@@ -352,10 +352,10 @@ def validate(
             negligible = per_unit <= NEGLIGIBLE * reach
             shares[v] = per_unit / reach if reach > 0 else 0.0
             rel[v] = None if negligible else [e / n for e, n in zip(errs, norms)]
-            # contacts mode: the smaller of two measures of MuJoCo's creep, the reference's own over
-            # the window and the one the input adds by its run's end (graspkit.sim.track)
+            # contacts mode: the creep the run's input adds by its end (graspkit.sim.track), or the
+            # reference's own over the window where a run reports none
             least = getattr(replay, "resolution", {}).get(v, 0.0)
-            floor = [max(precision * (reach * a if negligible else n), min(least, CREEP * c[v]) if v in c else least)
+            floor = [max(precision * (reach * a if negligible else n), CREEP * c[v] if v in c else least)
                      for n, a, c in zip(norms, amplitudes, creeps)]
             resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
