@@ -342,11 +342,11 @@ def cmd_validate(args) -> int:
     if not result.all_settled:
         _progress("error: some replays did not settle (see 'settled' above)")
         return 1
-    wrong = result.disagreements()
-    if wrong:
-        _progress(f"error: the prediction disagrees with the replay: {'; '.join(wrong[:3])}"
-                  + (f" (and {len(wrong) - 3} more)" if len(wrong) > 3 else ""))
-        return 1
+    for what, found in (("the prediction disagrees with the replay", result.disagreements()),
+                        ("the replay cannot confirm the prediction", result.unconfirmed())):
+        if found:
+            _progress(f"error: {what}: {'; '.join(found[:3])}" + (f" (and {len(found) - 3} more)" if len(found) > 3 else ""))
+            return 1
     return 0
 
 

@@ -31,7 +31,7 @@ installed, the Shadow hand):
   each stage's time and a bare LU of Phi_d of the same size, with growth exponents fitted to
   log time against log #q over #q >= 50 (below it fixed per-call costs hide the growth);
 - contacts: contacts mode on the rolling seed grasps (MuJoCo's own contacts): per replay of every
-  unit input at amplitude 1e-3 (settled to 1e-6 of the response, the baseline run excluded), its
+  unit input at amplitude 1e-3 (settled to 1e-7 of the response, the baseline run excluded), its
   steps, and the whole default validation (every unit input at three amplitudes, with baseline);
 - threads: the BLAS libraries and their thread counts outside graspkit's calls (graspkit runs its
   small dense algebra on one BLAS thread, graspkit._threads; floors and analyses are timed so).
@@ -232,7 +232,7 @@ def contacts_mode(spec) -> dict:
     v = validate(grasp, mode="contacts")
     whole = time.perf_counter() - start
     return {"replay_s": float(np.median(times)), "replay_steps": int(np.median(steps)), "validation_s": whole,
-            "agrees": not v.disagreements() and v.all_settled, "time_step_s": replay.timestep}
+            "agrees": not v.disagreements() and not v.unconfirmed() and v.all_settled, "time_step_s": replay.timestep}
 
 
 def batches(spec, qpos, engines) -> dict:

@@ -108,3 +108,45 @@ def test_validate_says_when_the_prediction_is_wrong(capsys):
     assert not good.disagreements() and "verdict: the prediction agrees" in good.report()
     single = validate(grasp, mode="statics", amplitudes=(1e-2,))
     assert "one amplitude: no order can be fitted" in single.report()
+
+
+def test_errors_hidden_in_the_replays_resolution_are_not_agreement(capsys):
+    """A replay 5% off at every amplitude (a first-order error) whose runs report a creep larger
+    than that: no order can be fitted, so nothing "disagrees", but the replay cannot confirm the
+    prediction either, and validate says so (exit 1). With a creep below the error the same
+    replay converges with order 1 and disagrees."""
+    import dataclasses
+
+    from graspkit import assemble_fgm, canonical_form
+    from graspkit.sim.settle import Replay, Settle
+    from graspkit.sim.validation import validate
+
+    grasp = load_grasp(ROOT / "models" / "seed_power_grasp_synergy.toml", progress=lambda s: None)
+    cf = canonical_form(assemble_fgm(grasp.model))
+    ref = grasp.model.actuation.reference
+
+    class Off:
+        notes, precision = [], 1e-6
+
+        def __init__(self, creep):
+            self.creep = creep
+
+        def reference_residual(self):
+            return 0.0
+
+        def run(self, *, dw, dref, **_):
+            pred = cf.response({"w": dw, ref: dref})
+            outputs = {k: 1.05 * np.asarray(v) for k, v in pred.items()}
+            creep = {k: self.creep * float(np.linalg.norm(v)) + 1e-300 for k, v in pred.items()}
+            return Replay(outputs, Settle(True, 1.0, 10, 0.0, 0.0, 0.0, 0.0, 1e-9, 0.0), creep)
+
+    hidden = validate(grasp, mode="springs", replay=Off(creep=0.1))
+    assert not hidden.disagreements() and hidden.unconfirmed()
+    assert all("within the replay's resolution" in line for line in hidden.unconfirmed())
+    assert "verdict: the replay cannot confirm the prediction" in hidden.report()
+    shown = validate(grasp, mode="springs", replay=Off(creep=1e-4))
+    assert shown.disagreements() and "verdict: the prediction disagrees" in shown.report()
+    # a variable whose first order is nearly zero against its reach is left out, and said to be
+    tiny = dataclasses.replace(hidden, cases=tuple(dataclasses.replace(c, share={k: 1e-5 for k in c.share})
+                                                   for c in hidden.cases))
+    assert not tiny.unconfirmed() and "of its reach)" in tiny.report()

@@ -64,8 +64,8 @@ LIMITATIONS_ROLLING = (
 )
 #: defaults under which the bundled models agree (see the README's contacts-mode section). The settle
 #: tolerance: MuJoCo's replays keep slow decays (0.13 s on the tripod, ten time constants of its slowest
-#: mode) that the steady-creep test passed unfinished at 1e-6 (5e-5 of the pinch synergy's du there);
-#: at 1e-8 some runs do not settle within the window
+#: mode) that the velocity test took for settled at 1e-6 (5e-5 of the pinch synergy's du unfinished
+#: there); at 1e-8 some runs do not settle within the window
 PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-7, 20
 RESOLUTION = ("replay resolution: runs are compared with the baseline at their own time; MuJoCo's regularized "
               "friction creeps, and errors below 2 x the creep a run's input adds by its end (each case's 'creep' line) "

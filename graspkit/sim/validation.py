@@ -16,6 +16,9 @@ mode, below :data:`CREEP` times the creep the run's input adds by its end
 (:mod:`graspkit.sim.track`; the reference's own motion over the window, the replay's
 ``resolution``, for a run without one), are the replay's resolution and stay out of the order fit; a
 variable whose errors are all below it gets order None ("linear to the replay's precision").
+The verdict: the prediction disagrees where an order below :data:`WRONG_ORDER` comes with a
+relative error above :data:`WRONG_ERROR`; the replay cannot confirm it where such an error has
+no order (all within the resolution, e.g. a creep as large as the error); otherwise it agrees.
 
 Amplitude units: the reference input in its own units (dsigma_r: the synergy's [rad]); dw in units of the grasp's force
 scale (the largest preload component, 1 N without preload) for forces, times the model extent
@@ -120,6 +123,7 @@ class Validation:
             "notes": list(self.notes),
             "cases": [c.to_dict() for c in self.cases],
             "disagreements": self.disagreements(),
+            "unconfirmed": self.unconfirmed(),
         }
 
     @property
@@ -137,6 +141,22 @@ class Validation:
                 if errs is not None and order is not None and order < WRONG_ORDER and errs[-1] > WRONG_ERROR:
                     out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, "
                                f"order {order:.2f}")
+        return out
+
+    def unconfirmed(self) -> list[str]:
+        """What the replay cannot confirm: every variable whose relative error at the smallest
+        amplitude is above :data:`WRONG_ERROR` while every error is within the replay's resolution
+        (in contacts mode, the creep its input adds), so that no order is fitted; a first order
+        below :data:`SMALL_SHARE` of its reach is left out (its relative error measures the
+        second order). As "case dvar: ..." lines."""
+        out = []
+        for c in self.cases:
+            for v, order in c.order.items():
+                errs = c.relative_error.get(v)
+                if (errs is not None and order is None and len(c.amplitudes) > 1 and errs[-1] > WRONG_ERROR
+                        and c.share.get(v, 1.0) >= SMALL_SHARE):
+                    out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, "
+                               "within the replay's resolution")
         return out
 
     def worst_order(self) -> float | None:
@@ -166,8 +186,9 @@ class Validation:
                     lines.append(f"  d{v:6s} relative error {errs}   order {order:.2f}" if order is not None
                                  else f"  d{v:6s} relative error {errs}   {unresolved}")
                     share = c.share.get(v, 1.0)
-                    if order is not None and order >= WRONG_ORDER and err[-1] > WRONG_ERROR and share < SMALL_SHARE:
-                        lines[-1] += f"   (its first order is {share:.0e} of its reach: the second order dominates)"
+                    if err[-1] > WRONG_ERROR and share < SMALL_SHARE and (order is None or order >= WRONG_ORDER):
+                        lines[-1] += f"   (its first order is {share:.0e} of its reach" + (
+                            ": the second order dominates)" if order is not None else ")")
                 if v in c.model_difference and c.model_difference[v] is not None:
                     lines[-1] += f"   (rolling model: {c.model_difference[v]:.1e} apart)"
             if c.undetermined:
@@ -186,11 +207,17 @@ class Validation:
                          f"(MuJoCo's contact mechanics: re-detected points, sticking friction) by up to "
                          f"{max(d for d, _ in pairs):.1e} here, relative (dfc are in different frames); set conventions.contact "
                          "= 'rolling' to validate that model against MuJoCo")
-        wrong = self.disagreements()
-        lines.append(f"verdict: the prediction disagrees with the replay ({len(wrong)} variable(s) converge with order "
-                     f"< {WRONG_ORDER:g} at errors above {WRONG_ERROR:g})" if wrong else
-                     "verdict: the prediction agrees with the replay (no variable converges with order < "
-                     f"{WRONG_ORDER:g} at errors above {WRONG_ERROR:g})")
+        wrong, unconfirmed = self.disagreements(), self.unconfirmed()
+        if wrong:
+            lines.append(f"verdict: the prediction disagrees with the replay ({len(wrong)} variable(s) converge with "
+                         f"order < {WRONG_ORDER:g} at errors above {WRONG_ERROR:g})")
+        elif unconfirmed:
+            lines.append(f"verdict: the replay cannot confirm the prediction ({len(unconfirmed)} variable(s) with errors "
+                         f"above {WRONG_ERROR:g} within its resolution"
+                         + (": the creep their inputs add in MuJoCo" if self.mode == "contacts" else "") + ")")
+        else:
+            lines.append("verdict: the prediction agrees with the replay (no variable converges with order < "
+                         f"{WRONG_ORDER:g} at errors above {WRONG_ERROR:g}, none is unresolved above it)")
         return "\n".join(lines)
 
 
