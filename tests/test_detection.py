@@ -65,7 +65,7 @@ def test_the_nearest_contact_of_each_pair_is_the_corner_nearest_the_point():
     corners = np.array([d.contact.pos[k] for k in range(d.ncon)])
     order = [2, 0, 3, 1]
     points = corners[order] + [0.01, -0.02, 0.05]  # nearer its own corner than any other (they are 0.16 m apart)
-    k, normals = nearest_contacts(d, [floor, box, floor, floor, post], [box, floor, box, box, box],
+    k, normals = nearest_contacts(d, [(floor, box), (box, floor), (floor, box), (floor, box), (post, box)],
                                   np.vstack([points, corners[:1]]))
     np.testing.assert_array_equal(k[:4], order)
     assert k[4] == -1 and np.array_equal(normals[4], np.zeros(3))

@@ -58,16 +58,17 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return rotations_between(np.asarray(a, float)[None], np.asarray(b, float)[None])[0]
 
 
-def nearest_contacts(d: mujoco.MjData, hand_geoms, object_geoms, points) -> tuple[np.ndarray, np.ndarray]:
-    """For each geom pair i, the index into ``d.contact`` of its MuJoCo contact nearest
-    ``points[i]`` (-1 where the pair has none) and that contact's normal into the object (zero
-    where none): shapes (n,) and (n, 3), from one pass over MuJoCo's contacts."""
-    ncon, n = d.ncon, len(hand_geoms)
+def nearest_contacts(d: mujoco.MjData, pairs, points) -> tuple[np.ndarray, np.ndarray]:
+    """For each (hand geom, object geom) pair i, the index into ``d.contact`` of its MuJoCo
+    contact nearest ``points[i]`` (-1 where the pair has none) and that contact's normal into the
+    object (zero where none): shapes (n,) and (n, 3), from one pass over MuJoCo's contacts."""
+    ncon, n = d.ncon, len(pairs)
     if ncon == 0 or n == 0:
         return np.full(n, -1), np.zeros((n, 3))
     con = d.contact
     g1, g2 = con.geom1[:ncon][None, :], con.geom2[:ncon][None, :]
-    hand, obj = np.asarray(hand_geoms, int)[:, None], np.asarray(object_geoms, int)[:, None]
+    ends = np.asarray(pairs, dtype=int).reshape(n, 2)
+    hand, obj = ends[:, :1], ends[:, 1:]
     ours = ((g1 == hand) & (g2 == obj)) | ((g1 == obj) & (g2 == hand))  # (n, ncon)
     gap = np.sum((con.pos[:ncon][None, :, :] - np.asarray(points, float)[:, None, :]) ** 2, axis=2)
     gap[~ours] = np.inf
@@ -80,7 +81,7 @@ def nearest_contacts(d: mujoco.MjData, hand_geoms, object_geoms, points) -> tupl
 def nearest_contact(d: mujoco.MjData, hand_geom: int, object_geom: int, point: np.ndarray):
     """(MuJoCo's contact of the geom pair nearest ``point``, its normal into the object) among
     ``d.contact``, or None when the pair has none (:func:`nearest_contacts` of one pair)."""
-    k, normals = nearest_contacts(d, [hand_geom], [object_geom], np.asarray(point, float)[None])
+    k, normals = nearest_contacts(d, [(hand_geom, object_geom)], np.asarray(point, float)[None])
     return None if k[0] < 0 else (d.contact[int(k[0])], normals[0])
 
 
@@ -120,7 +121,8 @@ class RollingContacts:
         self._geoms = sorted({g for c in self.detected for g in (c.hand_geom, c.object_geom)})
         self.normal_ref = np.array([c.normal for c in self.detected])
         cs = self.detected
-        self._hand_geoms, self._object_geoms = [c.hand_geom for c in cs], [c.object_geom for c in cs]
+        self._pairs = [(c.hand_geom, c.object_geom) for c in cs]
+        self._frames = np.array([mc.frame for mc in self.contacts])
         self._object_bodies = [c.object_body for c in cs]
         self._r_object = np.array([mc.r_object for mc in self.contacts]).reshape(-1, 3, 1)
         self._cylinders = [i for i, c in enumerate(cs) if _CYLINDER in (int(m.geom_type[c.hand_geom]),
@@ -151,7 +153,7 @@ class RollingContacts:
         self._collide()
         cs, bodies = self.detected, self._object_bodies
         material = d.xpos[bodies] + (d.xmat[bodies].reshape(-1, 3, 3) @ self._r_object)[..., 0]
-        k, normals = nearest_contacts(d, self._hand_geoms, self._object_geoms, material)
+        k, normals = nearest_contacts(d, self._pairs, material)
         if np.any(k < 0):
             raise SceneError(f"conventions.contact = 'rolling': {self.names[int(np.argmax(k < 0))]} separated within a "
                              "difference step (raise contacts.margin or lower extraction.step)")
@@ -170,11 +172,10 @@ class RollingContacts:
 
     def frames(self, normals: np.ndarray) -> np.ndarray:
         """(n, 3, 3) the contact frames R_c at the current kinematics (see the module doc)."""
-        d, cs = self.kin.data, self.contacts
-        bodies = [mc.object_body for mc in cs]
+        d, bodies = self.kin.data, self._object_bodies
         turn = d.xmat[bodies].reshape(-1, 3, 3) @ np.array([self.kin.R_object_ref[b].T for b in bodies])
         a = (turn @ self.normal_ref[..., None])[..., 0]
-        return rotations_between(a, np.asarray(normals, float)) @ turn @ np.array([mc.frame for mc in cs])
+        return rotations_between(a, np.asarray(normals, float)) @ turn @ self._frames
 
 
 def rolling_contacts(spec, scene, kin, material) -> RollingContacts | None:

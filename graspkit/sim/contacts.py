@@ -113,7 +113,7 @@ class ContactReplay(SpringReplay):
         # the rolling model: what sticking determines is compared, the rest reported beside
         self.determinate = Determinate(A, normals, grasp.model.J.shape[1]) if self.rolling else None
         self.retried = 0  # replays run again at the fine step
-        self._pair_list, self._pair_geoms = _pair_geoms(grasp, self.contacts)
+        self._pairs, self._normals_ref = _pairs(grasp, self.contacts)
         self.notes.extend(_notes(grasp, self.rolling, self.determinate))
 
     def settings(self) -> str:
@@ -266,8 +266,8 @@ class ContactReplay(SpringReplay):
         m, d = self.model, self.data
         Rc, p_o = self.forces.now()[:2]
         if self.rolling:
-            Rc, p_o = mujoco_frames(d, *self._pair_geoms, Rc, p_o)
-        F, M = pair_wrenches(m, d, self._pair_list, p_o)
+            Rc, p_o = mujoco_frames(d, self._pairs, self._normals_ref, Rc, p_o)
+        F, M = pair_wrenches(m, d, self._pairs, p_o)
         return self.forces.components(Rc, F, M)
 
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
@@ -311,22 +311,21 @@ def _notes(grasp: Grasp, rolling: bool, determinate) -> list[str]:
     return notes
 
 
-def _pair_geoms(grasp: Grasp, contacts) -> tuple[list, tuple]:
-    """The grasp's (hand geom, object geom) pairs, and for :func:`mujoco_frames` the hand geoms,
-    the object geoms and each reference normal in its material contact frame's axes."""
+def _pairs(grasp: Grasp, contacts) -> tuple[list, np.ndarray]:
+    """The grasp's (hand geom, object geom) pairs, and each reference normal in its material
+    contact frame's axes (for :func:`mujoco_frames`)."""
     cs = grasp.scene.contacts
-    pairs = [(c.hand_geom, c.object_geom) for c in cs]
     normals = np.array([mc.frame.T @ np.asarray(c.normal, float) for c, mc in zip(cs, contacts)])
-    return pairs, ([h for h, _ in pairs], [o for _, o in pairs], normals)
+    return [(c.hand_geom, c.object_geom) for c in cs], normals
 
 
-def mujoco_frames(d: mujoco.MjData, hand_geoms, object_geoms, normal_ref: np.ndarray, Rc: np.ndarray,
+def mujoco_frames(d: mujoco.MjData, pairs, normal_ref: np.ndarray, Rc: np.ndarray,
                   p_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(R_c, points) of the rolling model (:mod:`graspkit.scene.rolling`): each contact's object-
     attached frame ``Rc`` turned from its reference normal (``normal_ref``, in the frame's axes)
     onto the normal of MuJoCo's contact of its geom pair nearest the material point ``p_o``,
     about that contact's point. Where a pair has separated (no force) ``Rc`` and ``p_o`` stay."""
-    k, n = nearest_contacts(d, hand_geoms, object_geoms, p_o)
+    k, n = nearest_contacts(d, pairs, p_o)
     found = k >= 0
     if not found.any():
         return Rc, p_o
