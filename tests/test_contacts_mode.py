@@ -123,3 +123,18 @@ def test_a_track_gives_back_the_state_of_any_recorded_step():
     track.restore(wanted[0] + 0.3 * m.opt.timestep, m.opt.timestep)  # within half a step of step 4
     assert d.time == wanted[0] and np.array_equal(d.qpos, wanted[1]) and np.array_equal(d.qvel, wanted[2])
     assert np.array_equal(track.velocity(wanted[0], m.opt.timestep), wanted[2]) and len(track) == 10
+
+
+def test_the_shadow_power_grasp_which_mujoco_does_not_hold_is_not_confirmed():
+    """Its palm contact is on its friction cone's boundary and slides: under the moment about x
+    the dfc errors stay within the creep the input adds, so no order is fitted, and the replay
+    says it cannot confirm the prediction instead of agreeing."""
+    grasp = load_grasp(MODELS / "shadow_hand_grasp_rolling.toml", progress=lambda s: None)
+    assert any("cone's boundary" in n for n in grasp.notes)
+    replay = ContactReplay(grasp)
+    cases = [c for c in unit_cases(grasp) if c[0] == "dw[3]"]
+    v = validate(grasp, mode="contacts", replay=replay, cases=cases)
+    assert v.all_settled and not v.disagreements()
+    assert any(line.startswith("dw[3] dfc") for line in v.unconfirmed())
+    assert v.cases[0].order["fc"] is None and v.cases[0].relative_error["fc"][-1] > 1e-3
+    assert "verdict: the replay cannot confirm the prediction" in v.report()
