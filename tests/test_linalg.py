@@ -6,7 +6,15 @@ import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from graspkit.algebra.linalg import column_scaling, equilibrate, orthonormal_basis, rref, rref_exact
+from graspkit.algebra.linalg import (
+    column_scaling,
+    equilibrate,
+    orthonormal_basis,
+    rref,
+    rref_exact,
+    rref_null_rows,
+    rref_transform,
+)
 from graspkit.algebra.presentation import normalized_condition
 
 
@@ -122,6 +130,55 @@ def test_rref_matches_gauss_jordan_elimination(seed, m, b, kind):
     E = R[len(piv) :, b:]  # the rows without a pivot: row operations that annihilate X
     np.testing.assert_allclose(E @ X, 0.0, atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))
     assert np.linalg.matrix_rank(R[:, b:]) == m  # the row operations stay invertible
+
+
+def _test_matrix(rng, m, b, kind):
+    X = rng.normal(size=(m, b)) * 10.0 ** rng.uniform(-3, 3)
+    if kind == "dependent rows" and m > 1:
+        X[-1] = 2.0 * X[0] - X[m // 2]
+    elif kind == "low rank":
+        X = rng.normal(size=(m, 1)) @ rng.normal(size=(1, b))
+    elif kind == "zero columns":
+        X[:, rng.integers(0, b, size=max(1, b // 2))] = 0.0
+    elif kind == "zero leading columns":
+        X[:, : max(1, b // 2)] = 0.0
+    elif kind == "zero":
+        X[:] = 0.0
+    return X
+
+
+KINDS = ["generic", "dependent rows", "low rank", "zero columns", "zero leading columns", "zero"]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.integers(1, 12), st.sampled_from(KINDS))
+def test_rref_null_rows_are_the_rows_without_a_pivot(seed, m, b, kind):
+    """The row operations of Gauss-Jordan elimination's rows without a pivot, formed without the
+    pivot rows: as many as X's rows beyond its rank, annihilating X, the same rows."""
+    rng = np.random.default_rng(seed)
+    X = _test_matrix(rng, m, b, kind)
+    tol = 1e-9 * max(float(np.abs(X).max()), 1e-300)
+    Rg, pg = _gauss_jordan(np.hstack([X, np.eye(m)]), tol, b)
+    E = rref_null_rows(X, tol=tol)
+    assert E.shape == (m - len(pg), m)
+    scale = max(1.0, float(np.abs(Rg).max()))
+    np.testing.assert_allclose(E, Rg[len(pg) :, b:], atol=1e-10 * scale)
+    np.testing.assert_allclose(E @ X, 0.0, atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.integers(1, 12), st.sampled_from(KINDS))
+def test_rref_transform_is_the_row_operations_of_gauss_jordan(seed, m, b, kind):
+    """E with E X = rref(X), E invertible: Gauss-Jordan's row operations (right block of
+    rref([X | I])), also where X's first columns are not its pivots."""
+    rng = np.random.default_rng(seed)
+    X = _test_matrix(rng, m, b, kind)
+    tol = 1e-9 * max(float(np.abs(X).max()), 1e-300)
+    Rg, pg = _gauss_jordan(np.hstack([X, np.eye(m)]), tol, b)
+    E = rref_transform(X, tol=tol)
+    scale = max(1.0, float(np.abs(Rg).max()))
+    np.testing.assert_allclose(E @ X, Rg[:, :b], atol=1e-9 * scale * max(1.0, float(np.abs(X).max())))
+    np.testing.assert_allclose(E, Rg[:, b:], atol=1e-10 * scale)
 
 
 @settings(max_examples=100, deadline=None)

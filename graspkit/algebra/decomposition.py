@@ -48,8 +48,8 @@ from .linalg import (
     nullspace_exact,
     orthonormal_basis,
     rationalize,
-    rref,
     rref_exact,
+    rref_null_rows,
 )
 from .presentation import present
 from .tasks import TASKS, Task, tasks_for
@@ -110,53 +110,39 @@ class _Float:
         self.rtol = rtol
         self.max_tolerance = 0.0
 
-    def rref(self, A, ncols=None, *, scale):
-        """RREF with pivot tolerance ``rtol * scale``; ``scale`` is the magnitude of the basis
-        vectors involved (never the block's own, which may be pure rounding noise)."""
-        tol = self.rtol * scale
+    def restrict(self, B: np.ndarray, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        """(B C, C), C's columns the row operations of rref([B[rows]^T | I]) without a pivot:
+        span(B C) is the part of span(B) where ``rows`` vanish, set to exact zeros there. RREF
+        pivots below ``rtol`` times the magnitude of B (never the block's own, which may be pure
+        rounding noise) count as zero."""
+        tol = self.rtol * (float(abs(B).max()) if B.size else 0.0)
         self.max_tolerance = max(self.max_tolerance, tol)
-        return rref(np.asarray(A, dtype=float), tol=tol, ncols=ncols)
-
-    @staticmethod
-    def scale(B) -> float:
-        return float(np.max(np.abs(B))) if B.size else 0.0
+        C = rref_null_rows(B[rows].T, tol=tol).T
+        out = B @ C
+        out[rows] = 0.0
+        return out, C
 
     def complement(self, coefficients, k: int) -> np.ndarray:
         """A basis (k, k - rank) of a complement of the span of the coefficient columns in R^k:
         the sum of the {Z = 0, n = 0} inside {Z = 0}, decided by an SVD of the small, column-
         normalized coefficient matrix (the stacked bases themselves carry the rounding of every
         RREF before them)."""
-        C = np.hstack(coefficients) if coefficients else np.zeros((k, 0))
+        C = coefficients[0] if len(coefficients) == 1 else np.hstack(coefficients)
         norms = np.sqrt(np.einsum("ij,ij->j", C, C))
         kept = norms > 0
-        if not kept.any():
+        if not kept.all():
+            C, norms = C[:, kept], norms[kept]
+        if not norms.size:
             return np.eye(k)
-        U, s, _, info = lapack.dgesdd(C[:, kept] / norms[kept], compute_uv=1, full_matrices=1)
+        U, s, _, info = lapack.dgesdd(C / norms, compute_uv=1, full_matrices=1)
         if info:  # pragma: no cover - gesdd did not converge
-            U, s, _ = np.linalg.svd(C[:, kept] / norms[kept], full_matrices=True)
+            U, s, _ = np.linalg.svd(C / norms, full_matrices=True)
         rank = int(np.count_nonzero(s > self.rtol * s[0]))
         return U[:, rank:]
 
     eye = staticmethod(np.eye)
-    rows = staticmethod(lambda B, idx: B[idx, :])
     ncols = staticmethod(lambda B: B.shape[1])
-    to_float = staticmethod(lambda B: np.asarray(B, dtype=float))
-
-    @staticmethod
-    def augmented(X):
-        """[X | I] for the RREF that also returns the row operations."""
-        k, nb = X.shape
-        A = np.zeros((k, nb + k))
-        A[:, :nb] = X
-        A.flat[nb :: nb + k + 1] = 1.0  # the identity's diagonal
-        return A
-
-    @staticmethod
-    def restricted(B, C, idx):
-        """B C with the rows ``idx`` set to exact zeros (the product is a new array)."""
-        out = B @ C
-        out[idx, :] = 0.0
-        return out
+    to_float = staticmethod(lambda B: B)
 
 
 class _Exact:
@@ -164,10 +150,14 @@ class _Exact:
     rtol = 0.0
     max_tolerance = 0.0
 
-    def rref(self, A, ncols=None, *, scale=None):
-        return rref_exact(A, ncols=ncols)
-
-    scale = staticmethod(lambda B: None)
+    @staticmethod
+    def restrict(B, rows: slice):
+        """(B C, C) as :meth:`_Float.restrict`, in exact rational arithmetic."""
+        idx = list(range(rows.start, rows.stop))
+        X = B.extract(idx, list(range(B.cols))).T
+        R, piv = rref_exact(X.row_join(_Exact.eye(X.rows)), ncols=len(idx))
+        C = R[len(piv) :, len(idx) :].T
+        return B @ C, C  # the rows ``rows`` of B C are zero already
 
     @staticmethod
     def eye(n):
@@ -184,17 +174,8 @@ class _Exact:
         _, piv = rref_exact(stacked)
         return sympy.eye(k).extract(list(range(k)), [p - m for p in piv if p >= m])
 
-    rows = staticmethod(lambda B, idx: B.extract([int(i) for i in idx], list(range(B.cols))))
     ncols = staticmethod(lambda B: B.cols)
     to_float = staticmethod(lambda B: np.array(B.tolist(), dtype=float).reshape(B.rows, B.cols))
-
-    @staticmethod
-    def augmented(X):
-        import sympy
-
-        return X.row_join(sympy.eye(X.rows))
-
-    restricted = staticmethod(lambda B, C, idx: B @ C)  # exact: the rows idx are zero already
 
 
 @dataclass(frozen=True)
@@ -224,7 +205,7 @@ class SolutionSpace:
     @property
     def _matrix_max(self) -> float:
         if "matrix_max" not in self._cache:
-            self._cache["matrix_max"] = max(float(np.max(np.abs(self._matrix))), 1e-300)
+            self._cache["matrix_max"] = max(float(abs(self._matrix).max()), 1e-300)
         return self._cache["matrix_max"]
 
     def _check_names(self, names: Iterable[str], what: str) -> tuple[str, ...]:
@@ -234,24 +215,14 @@ class SolutionSpace:
             raise InputError(f"{what} names unknown variable(s) {bad}; the variables are {', '.join(self.layout.names)}")
         return names
 
-    def _restrict(self, B, group: Iterable[str]):
-        """RREF method (eqs. 24-26): the part of span(B) where the group's variables vanish.
+    def _restrict(self, B, name: str):
+        """RREF method (eqs. 24-26): the part of span(B) where the variable ``name`` vanishes.
         Returns (its basis B C, the coefficients C in terms of B's columns)."""
-        be = self._backend
-        idx = self._indices(group)
-        k = be.ncols(B)
-        if k == 0 or idx.size == 0:
-            return B, be.eye(k)
-        gb_t = be.rows(B, idx).T
-        R, piv = be.rref(be.augmented(gb_t), ncols=idx.size, scale=be.scale(B))
-        C = R[len(piv) :, idx.size :].T  # the row operations of the rows without a pivot
-        return be.restricted(B, C, idx), C
-
-    def _indices(self, names: tuple[str, ...]) -> np.ndarray:
-        known = self._cache.setdefault("indices", {})  # by variable names, beside the bases by Z
-        if names not in known:
-            known[names] = self.layout.indices(names)
-        return known[names]
+        rows = self.layout.slice(name)
+        k = self._backend.ncols(B)
+        if k == 0 or rows.start == rows.stop:
+            return B, self._backend.eye(k)
+        return self._backend.restrict(B, rows)
 
     def zero_space(self, zero: Iterable[str]):
         """Basis (in work coordinates) of {Z = 0}, one RREF per variable (recursive use); the
@@ -264,7 +235,7 @@ class SolutionSpace:
         for name in names:
             done = done + (name,)
             if done not in cache:
-                cache[done] = self._restrict(B, (name,))
+                cache[done] = self._restrict(B, name)
             B = cache[done][0]
         return B
 
@@ -302,7 +273,7 @@ class SolutionSpace:
         if V.size == 0:
             return V
         residual = self._matrix @ V  # V's Z rows are zero
-        if np.max(np.abs(residual)) <= 1e-14 * self._matrix_max * float(np.max(np.abs(V))):
+        if float(abs(residual).max()) <= 1e-14 * self._matrix_max * float(abs(V).max()):
             return V
         free = np.ones(V.shape[0], bool)
         if zero:
@@ -321,6 +292,20 @@ class SolutionSpace:
 CANONICAL_MAX_CONDITION = 1e8
 #: Ruiz iterations of the equilibration before an SVD rank decision (they stop once balanced)
 RUIZ_ITERATIONS = 30
+
+
+def _canonical_nullspace(cols: BlockLayout, canonical) -> np.ndarray:
+    """Gamma = [-Phi_i; I] (eq. 18) in the FGM's variable order: the outputs' rows -Phi_i, the
+    inputs' an identity."""
+    gamma = np.zeros((cols.total, canonical.independent.total))
+    for layout, block in ((canonical.dependent, -canonical.phi_i), (canonical.independent, None)):
+        for name in layout.names:
+            rows, part = cols.slice(name), layout.slice(name)
+            if block is None:
+                gamma[rows, part] = np.eye(part.stop - part.start)
+            else:
+                gamma[rows] = block[part]
+    return gamma
 
 
 def solution_space(
@@ -353,10 +338,7 @@ def solution_space(
         cond = getattr(canonical, "condition_number", None)
         if cond is not None and cond < CANONICAL_MAX_CONDITION:
             c = column_scaling(fgm.matrix)
-            gamma = np.zeros((n, canonical.independent.total))
-            gamma[fgm.cols.indices(canonical.dependent.names)] = -canonical.phi_i
-            gamma[fgm.cols.indices(canonical.independent.names)] = np.eye(canonical.independent.total)
-            work = orthonormal_basis(gamma / c[:, None])
+            work = orthonormal_basis(_canonical_nullspace(fgm.cols, canonical) / c[:, None])
             rank = fgm.shape[0]
             cert = {"tolerance": 0.0, "sigma_max": None, "sigma_min_kept": None, "sigma_max_dropped": None,
                     "nullspace": f"canonical form (cond(Phi_d*) {cond:.3g})"}

@@ -11,11 +11,13 @@ import functools
 from fractions import Fraction
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
 __all__ = [
     "DEFAULT_RTOL",
     "rref",
+    "rref_null_rows",
+    "rref_transform",
     "rref_exact",
     "equilibrate",
     "column_scaling",
@@ -63,26 +65,103 @@ def _eliminate_by_lu(R: np.ndarray, r: int, ncols: int, tol: float) -> int:
     elimination would); returns j. With P R = [T; S] split after j rows and L's first j columns
     [L1; L2]: the pivot rows become U11^-1 L1^-1 T and the rows below S - L2 L1^-1 T."""
     lu, ipiv, _ = lapack.dgetrf(R[:, :ncols])
+    j = _leading_pivots(lu, r, tol)
+    if j == 0:
+        return 0
+    perm, L2 = _leading_rows(lu, ipiv, j, r)
+    PR = R if perm is None else R[perm]  # unpermuted: R itself (its rows j: are read before written)
+    Y = blas.dtrsm(1.0, lu[:j, :j], PR[:j], lower=1, diag=1)  # L1^-1 T (BLAS: no LAPACK checks)
+    R[:j] = blas.dtrsm(1.0, lu[:j, :j], Y, lower=0)
+    R[:j, :j] = _identity(j)  # the pivot columns exactly, as the elimination clears them
+    if R.shape[0] > j:
+        R[j:] = PR[j:] - L2 @ Y
+        R[j:, :j] = 0.0
+    return j
+
+
+def _leading_pivots(lu: np.ndarray, r: int, tol: float) -> int:
+    """How many of the first ``r`` pivots of an LU factorization lead above ``tol``."""
     j = 0
     for pivot in lu.diagonal()[:r].tolist():  # r is small: a loop on Python floats is cheapest
         if not abs(pivot) > tol:
             break
         j += 1
-    if j == 0:
-        return 0
-    perm = list(range(R.shape[0]))
-    swapped = False
-    for i, p in enumerate(ipiv[:r].tolist()):  # LAPACK's row interchanges, in order
-        if p != i:
-            perm[i], perm[p], swapped = perm[p], perm[i], True
-    PR = R[perm] if swapped else R  # unswapped: R itself (its rows j: are read before written)
-    Y = lapack.dtrtrs(lu[:j, :j], PR[:j], lower=1, unitdiag=1)[0]
-    R[:j] = lapack.dtrtrs(lu[:j, :j], Y, lower=0)[0]
-    R[:j, :j] = _identity(j)  # the pivot columns exactly, as the elimination clears them
-    if R.shape[0] > j:
-        R[j:] = PR[j:] - lu[j:, :j] @ Y
-        R[j:, :j] = 0.0
     return j
+
+
+def _leading_rows(lu: np.ndarray, ipiv: np.ndarray, j: int, r: int) -> tuple[list[int] | None, np.ndarray]:
+    """The row order P after the first ``j`` of LAPACK's ``r`` row interchanges (None when
+    there are none), and the rows of L below j in that order (the multipliers L2): the order
+    Gauss-Jordan elimination leaves after j pivots. Interchanges at later steps, whose pivots
+    fell below the tolerance, are undone in L2."""
+    m = lu.shape[0]
+    order = list(range(m))
+    swapped = False
+    for i, p in enumerate(ipiv[:r].tolist()):  # in order
+        if i == j:
+            perm = order.copy()
+        if p != i:
+            order[i], order[p], swapped = order[p], order[i], True
+    if j >= r:
+        return (order if swapped else None), lu[j:, :j]
+    final = {row: i for i, row in enumerate(order)}
+    rows = [final[row] for row in perm[j:]]
+    L2 = lu[j:, :j] if rows == list(range(j, m)) else lu[rows, :j]
+    return (perm if perm != list(range(m)) else None), L2
+
+
+def rref_null_rows(X: np.ndarray, *, tol: float) -> np.ndarray:
+    """The rows of rref([X | I]) (pivots in X's columns, as :func:`rref` with ``ncols`` X's)
+    that have no pivot, right part only: E of shape (k - rank, k), X of shape (k, n), with
+    E X = 0 to the tolerance (eqs. 24-26's Pi_b rows that zero Gamma_b^T).
+
+    These rows never depend on the pivot rows, so those are not formed: with P X = L U and j
+    leading pivots, the rows below are P [X | I]'s last k - j rows minus L2 L1^-1 times its first
+    j; when columns and rows both remain (rank deficiency), they are reduced further by
+    :func:`rref` unless what remains of X in them is zero to ``tol``."""
+    k, n = X.shape
+    if k == 0 or n == 0:
+        return _identity(k).copy()
+    r = min(k, n)
+    lu, ipiv, _ = lapack.dgetrf(X)
+    j = _leading_pivots(lu, r, tol)
+    if j == 0:  # no leading pivot: every row is null (X zero to tol), or the general elimination
+        if not abs(X).max() > tol:
+            return _identity(k).copy()
+        R, piv = rref(np.hstack([X, _identity(k)]), tol=tol, ncols=n)
+        return R[len(piv) :, n:]
+    perm, L2 = _leading_rows(lu, ipiv, j, r)
+    M = blas.dtrsm(1.0, lu[:j, :j], L2, side=1, lower=1, diag=1)  # L2 L1^-1
+    E = np.zeros((k - j, k))
+    if perm is None:
+        E[:, :j] = -M
+        E[:, j:] = _identity(k - j)
+    else:
+        E[:, perm[:j]] = -M
+        E[np.arange(k - j), perm[j:]] = 1.0
+    if j == r:  # no row (j == k) or no column (j == n) left to reduce
+        return E
+    S = E @ X[:, j:]  # the rows' remaining columns (E = [-L2 L1^-1, I] P)
+    if not abs(S).max() > tol:  # no pivot left: every row is null
+        return E
+    R, piv = rref(np.hstack([S, E]), tol=tol, ncols=n - j)
+    return R[len(piv) :, n - j :]
+
+
+def rref_transform(X: np.ndarray, *, tol: float) -> np.ndarray:
+    """The right part E of rref([X | I]) (pivots in X's columns, tolerance ``tol``): the
+    invertible E with E X = rref(X), X of shape (k, n). With X's first k columns leading pivots
+    (the common case), E = X[:, :k]^-1, from the LU factors of P X = L U: U11^-1 L^-1 P."""
+    k, n = X.shape
+    if 0 < k <= n:
+        lu, ipiv, _ = lapack.dgetrf(X)
+        if _leading_pivots(lu, k, tol) == k:
+            perm, _ = _leading_rows(lu, ipiv, k, k)
+            P = _identity(k) if perm is None else _identity(k)[perm]
+            Y = blas.dtrsm(1.0, lu[:, :k], P, lower=1, diag=1)
+            return blas.dtrsm(1.0, lu[:, :k], Y, lower=0)
+    R, _ = rref(np.hstack([X, _identity(k)]), tol=tol, ncols=n)
+    return R[:, n:]
 
 
 @functools.lru_cache(maxsize=64)

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.linalg
 from scipy.linalg import lapack
 
-from .linalg import rref
+from .linalg import rref_transform
 
 __all__ = ["PRESENT_RTOL", "PRESENT_MAX_CONDITION", "present", "normalized_condition"]
 
@@ -41,9 +41,8 @@ def present(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
         return _present_vector(V, idx)
     block = V[idx].T
     # pivots at rounding-noise level would scale a vector by ~1e12: they are not pivots
-    tol = PRESENT_RTOL * max(float(np.max(np.abs(block))), 1e-300)
-    R, piv = rref(np.hstack([block, np.eye(d)]), tol=tol, ncols=idx.size)
-    out, form = V @ R[:, idx.size :].T, "echelon"  # the same span: R's right part is invertible
+    tol = PRESENT_RTOL * max(float(abs(block).max()), 1e-300)
+    out, form = V @ rref_transform(block, tol=tol).T, "echelon"  # the same span: the transform is invertible
     condition = normalized_condition(out)
     if not condition <= PRESENT_MAX_CONDITION:
         out, form = _pivoted(V, block), "pivoted"
@@ -56,7 +55,7 @@ def present(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
 
 def _clean(out: np.ndarray) -> np.ndarray:
     """``out`` with entries below 1e-13 of their vector's largest set to exact zeros."""
-    size = np.abs(out)
+    size = abs(out)
     out[size < 1e-13 * np.maximum(size.max(axis=0), 1e-300)] = 0.0
     return out
 
@@ -65,9 +64,10 @@ def _present_vector(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, 
     """:func:`present` of one vector: the echelon form divides it by its first lead entry above
     the tolerance (none: the vector as it is); one non-zero vector is perfectly conditioned."""
     lead = V[idx, 0]
-    size = np.abs(lead)
-    above = np.flatnonzero(size > PRESENT_RTOL * max(float(size.max()), 1e-300))
-    out = V / lead[above[0]] if above.size else V.copy()
+    size = abs(lead)
+    top = float(size.max())
+    first = int((size > PRESENT_RTOL * top).argmax()) if top > 0 else -1  # the first lead entry above it
+    out = V / lead[first] if first >= 0 and top < np.inf else V.copy()
     return _clean(out), normalized_condition(out), "echelon"
 
 
@@ -78,7 +78,7 @@ def normalized_condition(B: np.ndarray) -> float:
         return 1.0 if 0 < norm < np.inf else float("inf")
     gram = B.T @ B  # d x d, d small; its diagonal is inf or nan where a column is not finite
     sq = gram.diagonal()
-    if not np.all((sq > 0) & (sq < np.inf)):
+    if not (sq.min() > 0 and sq.max() < np.inf):
         return float("inf")
     inv = 1.0 / np.sqrt(sq)
     lam = lapack.dsyev(gram * inv[:, None] * inv[None, :], compute_v=0)[0]  # ascending
