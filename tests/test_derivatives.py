@@ -14,11 +14,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from graspkit.errors import SpecError
 from graspkit.scene.contact_models import selection
 from graspkit.scene.extraction import Kinematics, MaterialContact, extract
 from graspkit.scene.grasp import load_grasp
+from graspkit.scene.vectors import cross
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 
@@ -135,3 +138,18 @@ def test_rotation_vectors_at_once_equal_mujocos():
             assert abs(abs(got[i] @ axes[i]) - angles[i]) < 1e-9
         else:
             np.testing.assert_allclose(got[i], expected[i], atol=1e-12)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([(3,), (1, 3), (7, 3), (2, 5, 3), (0, 3)]),
+       st.sampled_from(["same", "vector", "broadcast"]))
+def test_cross_products_equal_numpys(seed, shape, kind):
+    """graspkit's small-array cross product (one matmul by the Levi-Civita symbol for equal
+    shapes, component formulas otherwise) against numpy's own, exactly."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=shape) * 10.0 ** rng.uniform(-3, 3)
+    b = rng.normal(size={"same": shape, "vector": (3,), "broadcast": (1,) * (len(shape) - 1) + (3,)}[kind])
+    expected = np.cross(a, b)
+    got = cross(a, b)
+    assert got.shape == expected.shape
+    np.testing.assert_array_equal(got, expected)

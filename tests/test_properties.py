@@ -183,3 +183,19 @@ def test_planar_closed_form_matches_complex_step(seed):
     np.testing.assert_allclose(spatial["Qj"], planar["Qj"], atol=1e-12)
     np.testing.assert_allclose(spatial["Uj"][:, dofs], planar["Uj"], atol=1e-12)
     np.testing.assert_allclose(spatial["Ug"][np.ix_(dofs, dofs)], planar["Ug"], atol=1e-12)
+
+
+@SETTINGS
+@given(hands, st.permutations(list(range(8))), st.integers(1, 8))
+def test_fgm_columns_in_any_order_are_the_matrix_columns(params, order, count):
+    """FGM.columns of adjacent blocks (a view) and of any other choice (a copy) against the
+    columns picked one index at a time from the block offsets."""
+    fgm = assemble_fgm(random_model(**params))
+    names = [fgm.cols.names[i] for i in order[:count]]
+    expected = np.column_stack([fgm.matrix[:, fgm.cols.slice(n)] for n in names])
+    np.testing.assert_array_equal(fgm.columns(names), expected)
+    adjacent = list(fgm.cols.names[min(order[:count]) : max(order[:count]) + 1])
+    span = fgm.cols.span(adjacent)
+    assert span == slice(fgm.cols.slice(adjacent[0]).start, fgm.cols.slice(adjacent[-1]).stop)
+    if fgm.cols.span(names) is not None:  # then the blocks cover one range, in order
+        assert all(fgm.cols.slice(a).stop == fgm.cols.slice(b).start for a, b in zip(names, names[1:]))

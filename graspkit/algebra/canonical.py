@@ -168,8 +168,9 @@ def canonical_form(fgm: FGM, *, inputs=None) -> CanonicalForm:
     """
     inputs = check_inputs(inputs, fgm.actuation)
     dependent, independent = split_columns(fgm, inputs)
-    phi_d = fgm.columns(dependent.names)
-    phi_i_star = fgm.columns(independent.names)
+    # Fortran order, as LAPACK takes them (no copies inside the calls)
+    phi_d = np.asfortranarray(fgm.columns(dependent.names))
+    phi_i_star = np.asfortranarray(fgm.columns(independent.names))
     # LAPACK directly (getrf, gecon, getrs): scipy.linalg's wrappers add checks that cost more
     # than the factorization at this size; a singular Phi_d* is caught by its condition below
     lu, piv, info = scipy.linalg.lapack.dgetrf(phi_d)

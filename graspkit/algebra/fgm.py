@@ -23,6 +23,7 @@ actuation's reference), always with one name per block.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,13 +70,23 @@ class FGM:
         return self.matrix[self.rows.slice(equation), self.cols.slice(variable)]
 
     def columns(self, variables) -> np.ndarray:
-        """The columns of the named variables, in the order given."""
-        return self.matrix[:, self.cols.indices(variables)]
+        """The columns of the named variables, in the order given (a read-only view when they
+        are adjacent in the FGM's order, else a copy)."""
+        span = self.cols.span(variables)
+        return self.matrix[:, span] if span is not None else self.matrix[:, self.cols.indices(variables)]
 
     def residual(self, dphi) -> np.ndarray:
         """Phi* dphi per equation; ``dphi`` is a vector or a mapping of named blocks."""
         vector = self.cols.join(dphi) if isinstance(dphi, dict) else np.asarray(dphi, dtype=float)
         return self.matrix @ vector
+
+
+@functools.lru_cache(maxsize=32)
+def _identity(n: int) -> np.ndarray:
+    """A read-only identity (the recipes' identity blocks are copied into the FGM)."""
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
 
 
 def assemble_fgm(model: GraspModel) -> FGM:
@@ -86,11 +97,17 @@ def assemble_fgm(model: GraspModel) -> FGM:
     rows = BlockLayout(act.equation_names, tuple(model.size_of[e.size] for e in act.equations))
     M = np.zeros((rows.total, cols.total))
     params = model.parameters()
-    eye = lambda key: np.eye(model.size_of[key])  # noqa: E731
+    eye = lambda key: _identity(model.size_of[key])  # noqa: E731
+    written = set()
     for e in act.equations:
         for variable, recipe in e.terms:
             term = recipe(params, eye)
-            if term is not None:  # an optional parameter the model does not have
+            if term is None:  # an optional parameter the model does not have
+                continue
+            if (e.name, variable) in written:
                 M[rows.slice(e.name), cols.slice(variable)] += term
+            else:  # the block's first term: a copy (cheaper than adding to the zeros)
+                M[rows.slice(e.name), cols.slice(variable)] = term
+                written.add((e.name, variable))
     M.setflags(write=False)
     return FGM(M, rows, cols, act)

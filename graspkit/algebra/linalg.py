@@ -95,19 +95,20 @@ def _leading_rows(lu: np.ndarray, ipiv: np.ndarray, j: int, r: int) -> tuple[lis
     Gauss-Jordan elimination leaves after j pivots. Interchanges at later steps, whose pivots
     fell below the tolerance, are undone in L2."""
     m = lu.shape[0]
-    order = list(range(m))
-    swapped = False
-    for i, p in enumerate(ipiv[:r].tolist()):  # in order
-        if i == j:
-            perm = order.copy()
+    pivots = ipiv[:r].tolist()
+    perm = list(range(m))
+    for i, p in enumerate(pivots[:j]):  # in order
         if p != i:
-            order[i], order[p], swapped = order[p], order[i], True
-    if j >= r:
-        return (order if swapped else None), lu[j:, :j]
-    final = {row: i for i, row in enumerate(order)}
-    rows = [final[row] for row in perm[j:]]
-    L2 = lu[j:, :j] if rows == list(range(j, m)) else lu[rows, :j]
-    return (perm if perm != list(range(m)) else None), L2
+            perm[i], perm[p] = perm[p], perm[i]
+    later = [(i, p) for i, p in enumerate(pivots[j:], j) if p != i]
+    if later:  # undo them (in reverse order): L2's row for the i-th row of P is lu's pos[i]
+        pos = list(range(m))
+        for i, p in reversed(later):
+            pos[i], pos[p] = pos[p], pos[i]
+        L2 = lu[pos[j:], :j]
+    else:
+        L2 = lu[j:, :j]
+    return (None if perm == list(range(m)) else perm), L2
 
 
 def rref_null_rows(X: np.ndarray, *, tol: float) -> np.ndarray:
@@ -132,13 +133,12 @@ def rref_null_rows(X: np.ndarray, *, tol: float) -> np.ndarray:
         return R[len(piv) :, n:]
     perm, L2 = _leading_rows(lu, ipiv, j, r)
     M = blas.dtrsm(1.0, lu[:j, :j], L2, side=1, lower=1, diag=1)  # L2 L1^-1
-    E = np.zeros((k - j, k))
-    if perm is None:
-        E[:, :j] = -M
-        E[:, j:] = _identity(k - j)
-    else:
-        E[:, perm[:j]] = -M
-        E[np.arange(k - j), perm[j:]] = 1.0
+    E = np.concatenate((-M, _identity(k - j)), axis=1)  # [-L2 L1^-1, I] P, before P
+    if perm is not None:
+        inverse = [0] * k
+        for c, row in enumerate(perm):
+            inverse[row] = c
+        E = E[:, inverse]
     if j == r:  # no row (j == k) or no column (j == n) left to reduce
         return E
     S = E @ X[:, j:]  # the rows' remaining columns (E = [-L2 L1^-1, I] P)

@@ -68,6 +68,15 @@ class BlockLayout:
         parts = [np.arange(s.start, s.stop) for s in map(self.slice, names)]
         return (parts[0] if len(parts) == 1 else np.concatenate(parts)) if parts else np.zeros(0, dtype=int)
 
+    def span(self, names: Iterable[str]) -> slice | None:
+        """One slice over the named blocks when they are adjacent in this order, else None."""
+        start = stop = None
+        for part in map(self.slice, names):
+            if stop is not None and part.start != stop:
+                return None
+            start, stop = part.start if start is None else start, part.stop
+        return None if start is None else slice(start, stop)
+
     def sub(self, names: Iterable[str]) -> "BlockLayout":
         """The layout of the named blocks only, in the order given."""
         names = tuple(names)

@@ -100,8 +100,8 @@ def _extreme_eigenvalues(M: np.ndarray, sizes: list[int]) -> tuple[float, float]
 
 def block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
     """The block-diagonal matrix of square or rectangular ``blocks``."""
-    shapes = np.array([np.shape(b) for b in blocks], dtype=int).reshape(-1, 2)
-    out = np.zeros(tuple(shapes.sum(axis=0)))
+    shapes = [np.shape(b) for b in blocks]
+    out = np.zeros((sum(h for h, _ in shapes), sum(w for _, w in shapes)))
     r = c = 0
     for b, (h, w) in zip(blocks, shapes):
         out[r : r + h, c : c + w] = b

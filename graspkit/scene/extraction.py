@@ -156,8 +156,8 @@ class _Batch:
         f6 = (self.B.T @ fc).reshape(n, 2, 3).transpose(0, 2, 1)
         self.f6 = f6
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
-        self.single = bool(np.all(self.obj == self.obj[0]))
-        self.single_body = int(self.obj[0])
+        self.single = len({c.object_body for c in contacts}) == 1
+        self.single_body = contacts[0].object_body
         self._bodies = np.concatenate([self.hand, self.obj])  # hand points, then object points
         self._r_all = np.concatenate([self.r_hand, self.r_obj])[..., None]
         self.jac_h = np.zeros((n, 6, nv))  # rows: jacp, jacr (contiguous halves for mj_jac)
@@ -341,8 +341,9 @@ def _analytic(kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray, 
     Do = force_derivative(kin.tree, d, batch.obj, p_obj, F, M, jo, jo[:, :3][:, :, phi], Omega, kin.object_dofs, phi)
     Qj, Uj, Ug = Dh[:, :nq], Dh[:, nq:], Do[:, nq:]
     # rounding: each entry sums O(n + nv) products of wrench x lever x axis terms
-    lever = 1.0 + float(np.max(np.linalg.norm(points - d.subtree_com[0], axis=1), initial=0.0))
-    size = float(np.sum(np.linalg.norm(F, axis=1) * lever + np.linalg.norm(M, axis=1))) * lever
+    norms = lambda x: np.sqrt(np.einsum("ij,ij->i", x, x))  # noqa: E731 (row norms)
+    lever = 1.0 + float(np.max(norms(points - d.subtree_com[0]), initial=0.0))
+    size = float(np.sum(norms(F) * lever + norms(M))) * lever
     bound = 16 * np.finfo(float).eps * (n + kin.model.nv) * size
     error = {"Qj": bound, "Uj": bound, "Ug": bound}
     if wrench == "object":
