@@ -63,6 +63,17 @@ class Tree:
         self.moves = moves
         self.carries = carries
         self.root = model.body_rootid[model.dof_bodyid]  # the tree of every dof
+        self._carried: dict[tuple[bytes, bytes], np.ndarray] = {}
+
+    def carried(self, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """(len(rows), len(cols)) float: 1 where dof ``cols[k]`` turns the axis of dof ``rows[j]``
+        (the model's structure: kept per dof selection)."""
+        key = (cols.tobytes(), rows.tobytes())
+        out = self._carried.get(key)
+        if out is None:
+            out = self._carried[key] = self.carries[np.ix_(cols, rows)].T.astype(float)
+            out.setflags(write=False)
+        return out
 
     def below(self, bodies) -> np.ndarray:
         """(len(bodies), nv) float: 1 where the dof moves the body (a wrench on it loads the dof)."""
@@ -99,7 +110,7 @@ def force_derivative(tree: Tree, data: mujoco.MjData, bodies, points, F, M, jac,
     w, v = cdof[rows, :3], cdof[rows, 3:]
     # (cdof_k x cdof_j) . S_j = cdof_k . (cdof_j x* S_j), with x* the spatial force cross product
     V = np.concatenate([cross(w, S_ang) + cross(v, S_lin), cross(w, S_lin)], axis=1)
-    out = tree.carries[np.ix_(cols, rows)].T * (V @ cdof[cols].T)
+    out = tree.carried(cols, rows) * (V @ cdof[cols].T)
     mF, mM = -skew(F), -skew(M)  # omega . (P x F) = omega^T (-[F]x) P
     # the points move: omega_j . (P_ik x F_i), summed over the contacts below j
     Z = (below.T @ (mF @ P).reshape(n, 3 * c)).reshape(r, 3, c)
