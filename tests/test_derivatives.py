@@ -21,7 +21,7 @@ from graspkit.errors import SpecError
 from graspkit.scene.contact_models import selection
 from graspkit.scene.extraction import Kinematics, MaterialContact, extract
 from graspkit.scene.grasp import load_grasp
-from graspkit.scene.vectors import cross
+from graspkit.scene.vectors import cross, skew
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 
@@ -153,3 +153,13 @@ def test_cross_products_equal_numpys(seed, shape, kind):
     got = cross(a, b)
     assert got.shape == expected.shape
     np.testing.assert_array_equal(got, expected)
+
+
+def test_skew_matrices_are_the_cross_product_matrices():
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(5, 2, 3))
+    S = skew(v)
+    assert S.shape == (5, 2, 3, 3)
+    for index in np.ndindex(5, 2):
+        x, y, z = v[index]
+        np.testing.assert_array_equal(S[index], [[0, -z, y], [z, 0, -x], [-y, x, 0]])

@@ -27,9 +27,12 @@ for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
 _LEVI_CIVITA.setflags(write=False)
 
 
+#: (3, 9): row j holds eps_ijk at 3 i + k, so that [v]x = v @ _SKEW reshaped (3, 3)
+_SKEW = _LEVI_CIVITA.reshape(3, 3, 3).transpose(0, 2, 1).reshape(3, 9).copy()
+_SKEW.setflags(write=False)
+
+
 def skew(v: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) matrices [v]x with [v]x w = v x w."""
-    out = np.zeros(v.shape + (3,))
-    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    return out
+    """(..., 3, 3) matrices [v]x with [v]x w = v x w (one matmul; v finite)."""
+    v = np.asarray(v, dtype=float)
+    return (v.reshape(-1, 3) @ _SKEW).reshape(v.shape + (3,))
