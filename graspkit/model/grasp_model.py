@@ -56,7 +56,7 @@ def _array(value, name: str, shape: tuple[int, int], meaning: str) -> np.ndarray
         array = array.reshape(1, 1)
     if array.shape != shape:
         raise ShapeError(f"{name} has shape {array.shape}; expected {meaning} = {shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise InputError(f"{name} has non-finite entries (nan or inf); expected finite values")
     array = np.ascontiguousarray(array)
     array.setflags(write=False)

@@ -42,23 +42,20 @@ def as_stiffness(value, *, name: str, block_sizes: Sequence[int], allow_zero: bo
     """
     sizes = [int(s) for s in block_sizes]
     n = sum(sizes)
-    forms = (
-        "a scalar, a vector of length {n} (diagonal){per}, a list of per-block matrices, "
-        "or a full {n}x{n} matrix"
-    ).format(n=n, per=f", a vector of length {len(sizes)} (one value per contact)" if len(sizes) not in (n, 1) else "")
-    matrix = _to_matrix(value, name=name, sizes=sizes, forms=forms)
-    if not np.all(np.isfinite(matrix)):
+    matrix = _to_matrix(value, name=name, sizes=sizes)
+    if not np.isfinite(matrix).all():
         raise StiffnessError(f"{name} has non-finite entries (nan or inf); expected finite values")
-    scale = float(np.max(np.abs(matrix))) if matrix.size else 0.0
+    scale = float(abs(matrix).max()) if matrix.size else 0.0
     if n and scale == 0.0 and not allow_zero:
         raise StiffnessError(f"{name} is zero; a stiffness must be positive definite")
     if n and scale > 0.0:
-        symmetric = matrix
-        if np.count_nonzero(matrix) != np.count_nonzero(np.diagonal(matrix)):  # not diagonal: check symmetry
-            if np.max(np.abs(matrix - matrix.T)) > _SYMMETRY_RTOL * scale:
+        diagonal = np.diagonal(matrix)
+        if np.count_nonzero(matrix) == np.count_nonzero(diagonal):  # diagonal: its entries are its spectrum
+            _check_definite(name, float(diagonal.min()), float(diagonal.max()), allow_zero)
+        else:  # check symmetry
+            if float(abs(matrix - matrix.T).max()) > _SYMMETRY_RTOL * scale:
                 raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
-            symmetric = 0.5 * (matrix + matrix.T)
-        _check_definite(name, *_extreme_eigenvalues(symmetric, sizes), allow_zero)
+            _check_definite(name, *_extreme_eigenvalues(0.5 * (matrix + matrix.T), sizes), allow_zero)
     matrix = np.ascontiguousarray(matrix, dtype=float)
     matrix.setflags(write=False)
     return matrix
@@ -109,14 +106,21 @@ def block_diagonal(blocks: Sequence[np.ndarray]) -> np.ndarray:
     return out
 
 
-def _to_matrix(value, *, name: str, sizes: list[int], forms: str) -> np.ndarray:
+def _forms(sizes: list[int]) -> str:
+    """The accepted forms of a stiffness of these block sizes, for error messages."""
+    n = sum(sizes)
+    per = f", a vector of length {len(sizes)} (one value per contact)" if len(sizes) not in (n, 1) else ""
+    return f"a scalar, a vector of length {n} (diagonal){per}, a list of per-block matrices, or a full {n}x{n} matrix"
+
+
+def _to_matrix(value, *, name: str, sizes: list[int]) -> np.ndarray:
     n = sum(sizes)
     if isinstance(value, (list, tuple)) and value and all(np.ndim(v) == 2 for v in value):
         return _block_diag(value, name=name, sizes=sizes)
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise StiffnessError(f"{name} must be numeric: {forms}") from None
+        raise StiffnessError(f"{name} must be numeric: {_forms(sizes)}") from None
     if array.ndim == 0:
         return float(array) * np.eye(n)
     if array.ndim == 1:
@@ -124,14 +128,14 @@ def _to_matrix(value, *, name: str, sizes: list[int], forms: str) -> np.ndarray:
             return np.diag(array)
         if array.size == len(sizes):
             return np.diag(np.repeat(array, sizes))
-        raise StiffnessError(f"{name} has {array.size} entries; expected {forms}")
+        raise StiffnessError(f"{name} has {array.size} entries; expected {_forms(sizes)}")
     if array.ndim == 2:
         if array.shape == (n, n):
             return array
-        raise StiffnessError(f"{name} has shape {array.shape}; expected {forms}")
+        raise StiffnessError(f"{name} has shape {array.shape}; expected {_forms(sizes)}")
     if array.ndim == 3:
         return _block_diag(list(array), name=name, sizes=sizes)
-    raise StiffnessError(f"{name} has {array.ndim} dimensions; expected {forms}")
+    raise StiffnessError(f"{name} has {array.ndim} dimensions; expected {_forms(sizes)}")
 
 
 def _block_diag(blocks, *, name: str, sizes: list[int]) -> np.ndarray:
