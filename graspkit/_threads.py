@@ -23,11 +23,15 @@ def _controller():
     return ThreadpoolController()
 
 
+_process_limited = False  # set by limit_process: the whole process runs on one BLAS thread
+
+
 @contextlib.contextmanager
 def one_blas_thread():
-    """BLAS limited to one thread inside the block, the previous limits restored after it."""
-    controller = _controller()
-    if controller is None:  # pragma: no cover
+    """BLAS limited to one thread inside the block, the previous limits restored after it
+    (nothing to do in a process that :func:`limit_process` limited for its lifetime)."""
+    controller = None if _process_limited else _controller()
+    if controller is None:
         yield
         return
     with controller.limit(limits=1, user_api="blas"):
@@ -36,9 +40,11 @@ def one_blas_thread():
 
 def limit_process() -> None:
     """One BLAS thread for the rest of this process (graspkit's own workers)."""
+    global _process_limited
     controller = _controller()
     if controller is not None:
         controller.limit(limits=1, user_api="blas")
+        _process_limited = True
 
 
 def blas_threads() -> list[dict]:

@@ -285,7 +285,8 @@ class SolutionSpace:
 
     def _present(self, V: np.ndarray, lead: tuple[str, ...]) -> tuple[np.ndarray, float, str]:
         """See :func:`graspkit.algebra.presentation.present`; ``lead`` names the lead block."""
-        return present(V, self.layout.indices(lead) if lead else np.arange(self.layout.total))
+        rows = self.layout.span(lead) if lead else slice(None)  # a slice where the lead blocks are adjacent
+        return present(V, self.layout.indices(lead) if rows is None else rows)
 
 
 #: the canonical form gives the nullspace when cond(Phi_d*) is below this

@@ -24,10 +24,10 @@ PRESENT_RTOL = 1e-9
 PRESENT_MAX_CONDITION = 1e4
 
 
-def present(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
-    """The basis V (n, d) recombined so that its lead rows ``idx`` are in reduced echelon form,
-    unless that costs conditioning: (basis, its normalized condition number, the form used:
-    "echelon", "pivoted", "orthonormal" or "empty").
+def present(V: np.ndarray, idx: np.ndarray | slice) -> tuple[np.ndarray, float, str]:
+    """The basis V (n, d) recombined so that its lead rows ``idx`` (indices or a slice) are in
+    reduced echelon form, unless that costs conditioning: (basis, its normalized condition
+    number, the form used: "echelon", "pivoted", "orthonormal" or "empty").
 
     Presenting never costs more than :data:`PRESENT_MAX_CONDITION` in the normalized
     condition number (columns scaled to unit norm): an echelon form whose pivot is a tiny
@@ -60,7 +60,7 @@ def _clean(out: np.ndarray) -> np.ndarray:
     return out
 
 
-def _present_vector(V: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, float, str]:
+def _present_vector(V: np.ndarray, idx: np.ndarray | slice) -> tuple[np.ndarray, float, str]:
     """:func:`present` of one vector: the echelon form divides it by its first lead entry above
     the tolerance (none: the vector as it is); one non-zero vector is perfectly conditioned."""
     lead = V[idx, 0]
