@@ -15,7 +15,8 @@ installed, the Shadow hand):
   subspace's presented basis (scene loading and settling excluded); stages_s the same per
   stage; ratio = graspkit_s / floor_s; differences_s the extraction by central differences with
   step halving (extraction.method = "differences").
-  Times are the minimum over ``--repeat`` runs, on one BLAS thread;
+  Times are the minimum over ``--repeat`` runs (default 100: on this shared machine runs come in
+  spells about 25% apart, and 20 runs often fall in a slow one), on one BLAS thread;
 - batch: ``graspkit batch`` throughput on ``--batch`` small perturbations of the reference
   (contacts re-detected for each) per engine (local, and ray when installed, on one local
   cluster of 2 CPUs) with 1 and 2 workers: grasps/s per core, the engine's round trip per chunk,
@@ -252,7 +253,7 @@ def batches(spec, qpos, engines) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--repeat", type=int, default=20)
+    parser.add_argument("--repeat", type=int, default=100)
     parser.add_argument("--batch", type=int, default=400, help="configurations for the batch throughput (0: skip)")
     parser.add_argument("--no-sweep", action="store_true", help="skip the size sweep")
     parser.add_argument("--no-contacts", action="store_true", help="skip contacts mode")

@@ -13,6 +13,7 @@ from graspkit.algebra.linalg import (
     rref,
     rref_exact,
     rref_null_rows,
+    rref_pivots,
     rref_transform,
 )
 from graspkit.algebra.presentation import normalized_condition
@@ -125,7 +126,12 @@ def test_rref_matches_gauss_jordan_elimination(seed, m, b, kind):
     Rg, pg = _gauss_jordan(A, tol, b)
     assert piv == pg
     scale = max(1.0, float(np.abs(Rg).max()))
-    np.testing.assert_allclose(R[: len(piv)], Rg[: len(piv)], atol=1e-10 * scale)
+    # rref(X) is unique; the row operations of its pivot rows are too unless rows without a pivot
+    # remain and the pivot magnitudes tie (integer entries), where elimination order picks them
+    unique = kind != "integers" or len(piv) == m
+    cols = slice(None) if unique else slice(0, b)
+    np.testing.assert_allclose(R[: len(piv), cols], Rg[: len(piv), cols], atol=1e-10 * scale)
+    np.testing.assert_allclose(R[: len(piv), b:] @ X, R[: len(piv), :b], atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))
     assert np.all(R[len(piv) :, :b] == 0.0)
     E = R[len(piv) :, b:]  # the rows without a pivot: row operations that annihilate X
     np.testing.assert_allclose(E @ X, 0.0, atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))
@@ -161,6 +167,7 @@ def test_rref_null_rows_are_the_rows_without_a_pivot(seed, m, b, kind):
     Rg, pg = _gauss_jordan(np.hstack([X, np.eye(m)]), tol, b)
     E = rref_null_rows(X, tol=tol)
     assert E.shape == (m - len(pg), m)
+    assert tuple(rref_pivots(X, tol=tol)) == pg
     scale = max(1.0, float(np.abs(Rg).max()))
     np.testing.assert_allclose(E, Rg[len(pg) :, b:], atol=1e-10 * scale)
     np.testing.assert_allclose(E @ X, 0.0, atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))

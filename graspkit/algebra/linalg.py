@@ -17,6 +17,7 @@ __all__ = [
     "DEFAULT_RTOL",
     "rref",
     "rref_null_rows",
+    "rref_pivots",
     "rref_transform",
     "rref_exact",
     "equilibrate",
@@ -114,54 +115,75 @@ def _leading_rows(lu: np.ndarray, ipiv: np.ndarray, j: int, r: int) -> tuple[lis
 def rref_null_rows(X: np.ndarray, *, tol: float) -> np.ndarray:
     """The rows of rref([X | I]) (pivots in X's columns, as :func:`rref` with ``ncols`` X's)
     that have no pivot, right part only: E of shape (k - rank, k), X of shape (k, n), with
-    E X = 0 to the tolerance (eqs. 24-26's Pi_b rows that zero Gamma_b^T).
+    E X = 0 to the tolerance (eqs. 24-26's Pi_b rows that zero Gamma_b^T). See
+    :func:`_reduce`."""
+    return _reduce(X, tol)[0]
 
-    These rows never depend on the pivot rows, so those are not formed: with P X = L U and j
-    leading pivots, the rows below are P [X | I]'s last k - j rows minus L2 L1^-1 times its first
-    j; when columns and rows both remain (rank deficiency), they are reduced further by
-    :func:`rref` unless what remains of X in them is zero to ``tol``."""
+
+def rref_pivots(X: np.ndarray, *, tol: float) -> list[int]:
+    """The pivot columns of rref(X) with tolerance ``tol`` (see :func:`_reduce`)."""
+    return _reduce(X, tol)[1]
+
+
+def rref_transform(X: np.ndarray, *, tol: float) -> np.ndarray:
+    """The right part E of rref([X | I]) (pivots in X's columns, tolerance ``tol``): the
+    invertible E with E X = rref(X), X of shape (k, n). When X has full row rank, E is the
+    inverse of X's pivot columns (E X[:, pivots] = I defines it): from their LU factors,
+    U^-1 L^-1 P; otherwise by :func:`rref`."""
+    k, n = X.shape
+    pivots = _reduce(X, tol)[1] if k else []
+    if k and len(pivots) == k:
+        A = X if pivots == list(range(k)) else X[:, pivots]
+        lu, ipiv, _ = lapack.dgetrf(A[:, :k] if A.shape[1] > k else A)
+        perm, _ = _leading_rows(lu, ipiv, k, k)
+        P = _identity(k) if perm is None else _identity(k)[perm]
+        Y = blas.dtrsm(1.0, lu, P, lower=1, diag=1)
+        return blas.dtrsm(1.0, lu, Y, lower=0)
+    R, _ = rref(np.hstack([X, _identity(k)]), tol=tol, ncols=n)
+    return R[:, n:]
+
+
+def _reduce(X: np.ndarray, tol: float, offset: int = 0) -> tuple[np.ndarray, list[int]]:
+    """(E, pivots): the right part of the rows of rref([X | I]) without a pivot, and rref(X)'s
+    pivot columns (plus ``offset``), as Gauss-Jordan elimination with partial pivoting decides
+    them, without forming the pivot rows (the rows below never depend on them).
+
+    Columns with no entry above ``tol`` before the first that has one are passed over. From it,
+    with P X = L U and j leading pivots above ``tol``, the rows below are P [X | I]'s last
+    k - j rows minus L2 L1^-1 times its first j: E = [-L2 L1^-1, I] P. Where rows and
+    columns both remain, E X's remaining columns are reduced the same way (recursively) and the
+    row operations compose."""
     k, n = X.shape
     if k == 0 or n == 0:
-        return _identity(k).copy()
-    r = min(k, n)
+        return _identity(k).copy(), []
+    if k == 1:  # one row: its first entry above tol is its pivot
+        above = abs(X[0]) > tol
+        return (np.zeros((0, 1)), [offset + int(above.argmax())]) if above.any() else (_identity(1).copy(), [])
+    c = 0
     lu, ipiv, _ = lapack.dgetrf(X)
-    j = _leading_pivots(lu, r, tol)
-    if j == 0:  # no leading pivot: every row is null (X zero to tol), or the general elimination
-        if not abs(X).max() > tol:
-            return _identity(k).copy()
-        R, piv = rref(np.hstack([X, _identity(k)]), tol=tol, ncols=n)
-        return R[len(piv) :, n:]
+    j = _leading_pivots(lu, min(k, n), tol)
+    if j == 0:  # column 0 has no pivot: pass over the columns without one
+        above = abs(X).max(axis=0) > tol
+        if not above.any():  # no pivot: every row is null
+            return _identity(k).copy(), []
+        c = int(above.argmax())
+        X, n = X[:, c:], n - c
+        lu, ipiv, _ = lapack.dgetrf(X)
+        j = max(_leading_pivots(lu, min(k, n), tol), 1)  # partial pivoting puts column 0's largest entry first
+    r = min(k, n)
+    pivots = list(range(offset + c, offset + c + j))
     perm, L2 = _leading_rows(lu, ipiv, j, r)
     M = blas.dtrsm(1.0, lu[:j, :j], L2, side=1, lower=1, diag=1)  # L2 L1^-1
     E = np.concatenate((-M, _identity(k - j)), axis=1)  # [-L2 L1^-1, I] P, before P
     if perm is not None:
         inverse = [0] * k
-        for c, row in enumerate(perm):
-            inverse[row] = c
+        for col, row in enumerate(perm):
+            inverse[row] = col
         E = E[:, inverse]
     if j == r:  # no row (j == k) or no column (j == n) left to reduce
-        return E
-    S = E @ X[:, j:]  # the rows' remaining columns (E = [-L2 L1^-1, I] P)
-    if not abs(S).max() > tol:  # no pivot left: every row is null
-        return E
-    R, piv = rref(np.hstack([S, E]), tol=tol, ncols=n - j)
-    return R[len(piv) :, n - j :]
-
-
-def rref_transform(X: np.ndarray, *, tol: float) -> np.ndarray:
-    """The right part E of rref([X | I]) (pivots in X's columns, tolerance ``tol``): the
-    invertible E with E X = rref(X), X of shape (k, n). With X's first k columns leading pivots
-    (the common case), E = X[:, :k]^-1, from the LU factors of P X = L U: U11^-1 L^-1 P."""
-    k, n = X.shape
-    if 0 < k <= n:
-        lu, ipiv, _ = lapack.dgetrf(X)
-        if _leading_pivots(lu, k, tol) == k:
-            perm, _ = _leading_rows(lu, ipiv, k, k)
-            P = _identity(k) if perm is None else _identity(k)[perm]
-            Y = blas.dtrsm(1.0, lu[:, :k], P, lower=1, diag=1)
-            return blas.dtrsm(1.0, lu[:, :k], Y, lower=0)
-    R, _ = rref(np.hstack([X, _identity(k)]), tol=tol, ncols=n)
-    return R[:, n:]
+        return E, pivots
+    E2, more = _reduce(E @ X[:, j:], tol, offset + c + j)  # the rows' remaining columns
+    return E2 @ E, pivots + more
 
 
 @functools.lru_cache(maxsize=64)
