@@ -160,8 +160,8 @@ class _Batch:
         self.single_body = contacts[0].object_body
         self._bodies = np.concatenate([self.hand, self.obj])  # hand points, then object points
         self._r_all = np.concatenate([self.r_hand, self.r_obj])[..., None]
-        self.jac_h = np.zeros((n, 6, nv))  # rows: jacp, jacr (contiguous halves for mj_jac)
-        self.jac_o = np.zeros((n, 6, nv))
+        self.jac = np.zeros((2 * n, 6, nv))  # hand points, then object points; rows: jacp, jacr
+        self.jac_h, self.jac_o = self.jac[:n], self.jac[n:]  # (contiguous halves for mj_jac)
         # the mj_jac calls, prepared once: (jacp view, jacr view, body) per point
         self._calls_h = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_h, self.hand.tolist())]
         self._calls_o = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_o, self.obj.tolist())]
@@ -333,13 +333,17 @@ def _analytic(kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray, 
     batch._forces(kin, p_hand, p_obj, world)  # fills the point Jacobians
     F, M = world[:, :, 0], world[:, :, 1]
     phi = kin._dofs
-    jh, jo = batch.jac_h, batch.jac_o
+    jo = batch.jac_o
     J, Gt = batch.jacobian_rows(kin)
+    # J^T fc (the hand points' wrenches, rows the hand dofs) and G fc (the object points', rows the
+    # chain dofs) in one pass: neither set of bodies is moved by the other's dofs, so each set
+    # loads only its own rows
+    moving = batch.jac if point == "material" else np.concatenate([jo, jo])  # the hand point moves with its link, or with the object
     Omega = jo[:, 3:][:, :, phi]  # the object turns the wrenches
-    moving = jh if point == "material" else jo  # the hand point moves with the hand, or with the object
-    Dh = force_derivative(kin.tree, d, batch.hand, p_hand, F, M, jh, moving[:, :3][:, :, phi], Omega, kin.hand_dofs, phi)
-    Do = force_derivative(kin.tree, d, batch.obj, p_obj, F, M, jo, jo[:, :3][:, :, phi], Omega, kin.object_dofs, phi)
-    Qj, Uj, Ug = Dh[:, :nq], Dh[:, nq:], Do[:, nq:]
+    D = force_derivative(kin.tree, d, batch._bodies, np.concatenate([p_hand, p_obj]), np.concatenate([F, F]),
+                         np.concatenate([M, M]), batch.jac, moving[:, :3][:, :, phi], np.concatenate([Omega, Omega]),
+                         phi, phi)
+    Qj, Uj, Ug = D[:nq, :nq], D[:nq, nq:], D[nq:, nq:]
     # rounding: each entry sums O(n + nv) products of wrench x lever x axis terms
     norms = lambda x: np.sqrt(np.einsum("ij,ij->i", x, x))  # noqa: E731 (row norms)
     lever = 1.0 + float(np.max(norms(points - d.subtree_com[0]), initial=0.0))
