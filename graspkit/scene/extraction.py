@@ -172,12 +172,10 @@ class _Batch:
         """(J, G^T) at the reference from the point Jacobians of the last :meth:`_forces`:
         B_i [R_c^T jacp; R_c^T jacr] of every contact, stacked; shapes (c, #q) and (c, #u)."""
         n, nv = self.hand.size, kin.model.nv
-        axes = self.frames.transpose(0, 2, 1)  # R_c^T at the reference
-
-        def rows(jac):
-            return self.B @ np.concatenate([axes @ jac[:, :3], axes @ jac[:, 3:]], axis=1).reshape(6 * n, nv)
-
-        return rows(self.jac_h)[:, kin.hand_dofs], rows(self.jac_o)[:, kin.object_dofs]
+        axes = np.concatenate([self.frames, self.frames]).transpose(0, 2, 1)  # R_c^T at the reference, hand and object points
+        local = np.concatenate([axes @ self.jac[:, :3], axes @ self.jac[:, 3:]], axis=1)  # (2n, 6, nv)
+        hand, obj = self.B @ local.reshape(2, 6 * n, nv)
+        return hand[:, kin.hand_dofs], obj[:, kin.object_dofs]
 
     def generalized(self, kin: Kinematics, point: str) -> tuple[np.ndarray, np.ndarray]:
         """(J^T fc, G fc) at the current configuration of ``kin``."""
