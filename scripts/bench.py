@@ -19,7 +19,8 @@ installed, the Shadow hand):
   spells about 25% apart, and 20 runs often fall in a slow one), on one BLAS thread;
 - batch: ``graspkit batch`` throughput on ``--batch`` small perturbations of the reference
   (contacts re-detected for each) per engine (local, and ray when installed, on one local
-  cluster of 2 CPUs) with 1 and 2 workers: grasps/s per core, the engine's round trip per chunk,
+  cluster of 2 CPUs, started after every other measurement: its processes share the cores) with
+  1 and 2 workers: grasps/s per core, the engine's round trip per chunk,
   the median chunk; grasps_per_s_per_core is the local engine's with 2 workers;
 - replay_statics_s (the default validation replay: Newton on the equilibrium manifold, to a
   relative residual of 1e-12) and replay_springs_s (the dynamic option: spring mode settled to
@@ -236,17 +237,15 @@ def contacts_mode(spec) -> dict:
             "agrees": not v.disagreements() and not v.unconfirmed() and v.all_settled, "time_step_s": replay.timestep}
 
 
-def batches(spec, qpos, engines) -> dict:
-    """grasps/s per core of ``graspkit batch`` for each engine with 1 and 2 workers, and each
+def batches(spec, qpos, engine: str) -> dict:
+    """grasps/s per core of ``graspkit batch`` on ``engine`` with 1 and 2 workers, and the
     engine's round trip per chunk (engine start-up excluded; the workers' first rows, which
     compile the analysis model, included)."""
     out = {}
-    for engine in engines:
-        out[engine] = {}
-        for workers in (1, 2):
-            r = run_batch(spec, qpos, engine=engine, workers=workers)
-            out[engine][str(workers)] = {"grasps_per_s_per_core": r.rate / workers, "overhead_per_chunk_s": r.overhead,
-                                         "chunk_rows": float(np.median(r.chunk_rows)), "row_s": r.row_seconds}
+    for workers in (1, 2):
+        r = run_batch(spec, qpos, engine=engine, workers=workers)
+        out[str(workers)] = {"grasps_per_s_per_core": r.rate / workers, "overhead_per_chunk_s": r.overhead,
+                             "chunk_rows": float(np.median(r.chunk_rows)), "row_s": r.row_seconds}
     return out
 
 
@@ -259,15 +258,7 @@ def main() -> int:
     parser.add_argument("--no-contacts", action="store_true", help="skip contacts mode")
     args = parser.parse_args()
     say = (lambda *a: None) if args.json else print
-    engines = ["local"]
-    if args.batch and importlib.util.find_spec("ray") is not None:
-        import logging
-
-        import ray
-
-        ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False)
-        engines.append("ray")  # one local cluster for every Ray measurement
-    results = {}
+    results, configurations = {}, {}
     for name, spec in CASES.items():
         if "shadow" in name and importlib.util.find_spec("gymnasium_robotics") is None:
             print(f"bench: skipping {name}: gymnasium-robotics is not installed (pip install graspkit[hands])",
@@ -288,8 +279,7 @@ def main() -> int:
             qpos = np.tile(scene.source_data.qpos, (args.batch, 1))
             hand = scene.source_model.jnt_qposadr[[scene.source_model.joint(j).id for j in grasp.joints]]
             qpos[:, hand] += rng.normal(scale=1e-4, size=(args.batch, hand.size))
-            r["batch"] = batches(spec, qpos, engines)
-            r["grasps_per_s_per_core"] = r["batch"]["local"]["2"]["grasps_per_s_per_core"]
+            configurations[name] = (spec, qpos)
         st = r["stages_s"]
         say(f"{name:26s} floor {f * 1e3:6.3f} ms  graspkit {t['graspkit_s'] * 1e3:6.3f} ms  ratio {r['ratio']:5.2f}  "
             f"(extraction {st['extraction'] * 1e3:.3f}, model+FGM {st['model_and_fgm'] * 1e3:.3f}, canonical "
@@ -297,10 +287,6 @@ def main() -> int:
             f"{t['differences_s'] * 1e3:.2f})  ({sz['q']} joints, {len(grasp.contacts)} contacts, FGM {r['fgm']})")
         say(f"{'':26s} replay statics {r['replay_statics_s'] * 1e3:.2f} ms, springs {r['replay_springs_s'] * 1e3:.1f} ms "
             f"({r['replay_springs_steps']} steps of {r['replay_springs_step_s'] * 1e6:.0f} us)")
-        for engine, by in r.get("batch", {}).items():
-            say(f"{'':26s} batch {engine:5s} " + "   ".join(
-                f"{w} worker(s) {b['grasps_per_s_per_core']:6.1f} grasps/s/core (chunks of {b['chunk_rows']:g}, "
-                f"round trip {b['overhead_per_chunk_s'] * 1e3:.2f} ms)" for w, b in by.items()))
     doc = {"cases": results, "cli": cli_start()}
     c = doc["cli"]
     say(f"cli: graspkit analyze (seed) {c['start_s']:.3f} s as a process; importing numpy, mujoco, scipy.linalg and "
@@ -320,6 +306,24 @@ def main() -> int:
             say(f"{name:34s} contacts mode: {c['replay_s'] * 1e3:7.1f} ms per replay ({c['replay_steps']} steps of "
                 f"{c['time_step_s'] * 1e3:.2f} ms), validation {c['validation_s']:5.1f} s, "
                 + ("agrees" if c["agrees"] else "DISAGREES"))
+    # batches last: a Ray cluster's processes would share the 2 cores with every other measurement
+    engines = ["local"] + (["ray"] if configurations and importlib.util.find_spec("ray") is not None else [])
+    for engine in engines:
+        if engine == "ray":
+            import logging
+
+            import ray
+
+            ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False)
+        for name, (spec, qpos) in configurations.items():  # one local cluster for every Ray measurement
+            results[name].setdefault("batch", {})[engine] = batches(spec, qpos, engine)
+    for name, r in results.items():
+        if "batch" in r:
+            r["grasps_per_s_per_core"] = r["batch"]["local"]["2"]["grasps_per_s_per_core"]
+        for engine, by in r.get("batch", {}).items():
+            say(f"{name:26s} batch {engine:5s} " + "   ".join(
+                f"{w} worker(s) {b['grasps_per_s_per_core']:6.1f} grasps/s/core (chunks of {b['chunk_rows']:g}, "
+                f"round trip {b['overhead_per_chunk_s'] * 1e3:.2f} ms)" for w, b in by.items()))
     doc["threads"] = threads = blas_threads()
     if args.json:
         print(json.dumps(doc, indent=1))
