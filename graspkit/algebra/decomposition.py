@@ -103,6 +103,18 @@ class Subspace:
         return self.layout.split(self.basis[:, i])
 
 
+def _orthogonal_complement(C: np.ndarray) -> np.ndarray:
+    """(k, k - m): an orthonormal basis of the orthogonal complement of the span of C (k, m), of
+    full column rank (the last columns of Q in C = Q R)."""
+    k, m = C.shape
+    if m == 0:
+        return np.eye(k)
+    qr, tau, _, _ = lapack.dgeqrf(C)
+    if m < k:
+        qr = np.concatenate([qr, np.zeros((k, k - m))], axis=1)
+    return lapack.dorgqr(qr, tau)[0][:, m:]
+
+
 class _Float:
     exact = False
 
@@ -110,12 +122,17 @@ class _Float:
         self.rtol = rtol
         self.max_tolerance = 0.0
 
-    def restrict(self, B: np.ndarray, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+    @staticmethod
+    def scale(B: np.ndarray) -> float:
+        """The magnitude of a basis: its largest entry."""
+        return float(abs(B).max()) if B.size else 0.0
+
+    def restrict(self, B: np.ndarray, rows: slice, scale: float) -> tuple[np.ndarray, np.ndarray]:
         """(B C, C), C's columns the row operations of rref([B[rows]^T | I]) without a pivot:
         span(B C) is the part of span(B) where ``rows`` vanish, set to exact zeros there. RREF
-        pivots below ``rtol`` times the magnitude of B (never the block's own, which may be pure
-        rounding noise) count as zero."""
-        tol = self.rtol * (float(abs(B).max()) if B.size else 0.0)
+        pivots below ``rtol`` times ``scale``, the magnitude of B (never the block's own, which
+        may be pure rounding noise), count as zero."""
+        tol = self.rtol * scale
         self.max_tolerance = max(self.max_tolerance, tol)
         C = rref_null_rows(B[rows].T, tol=tol).T
         out = B @ C
@@ -126,8 +143,11 @@ class _Float:
         """A basis (k, k - rank) of a complement of the span of the coefficient columns in R^k:
         the sum of the {Z = 0, n = 0} inside {Z = 0}, decided by an SVD of the small, column-
         normalized coefficient matrix (the stacked bases themselves carry the rounding of every
-        RREF before them)."""
-        C = coefficients[0] if len(coefficients) == 1 else np.hstack(coefficients)
+        RREF before them). One coefficient matrix has full column rank: its columns are rows of
+        an RREF's row operations, whose singular values are at least 1 ([-L2 L1^-1, I] P)."""
+        if len(coefficients) == 1:  # one span: of full rank (rows of an invertible row-operation matrix)
+            return _orthogonal_complement(coefficients[0])
+        C = np.hstack(coefficients)
         norms = np.sqrt(np.einsum("ij,ij->j", C, C))
         kept = norms > 0
         if not kept.all():
@@ -150,8 +170,10 @@ class _Exact:
     rtol = 0.0
     max_tolerance = 0.0
 
+    scale = staticmethod(lambda B: None)
+
     @staticmethod
-    def restrict(B, rows: slice):
+    def restrict(B, rows: slice, scale=None):
         """(B C, C) as :meth:`_Float.restrict`, in exact rational arithmetic."""
         idx = list(range(rows.start, rows.stop))
         X = B.extract(idx, list(range(B.cols))).T
@@ -208,21 +230,27 @@ class SolutionSpace:
             self._cache["matrix_max"] = max(float(abs(self._matrix).max()), 1e-300)
         return self._cache["matrix_max"]
 
-    def _check_names(self, names: Iterable[str], what: str) -> tuple[str, ...]:
+    def _check_names(self, names: Iterable[str], what: str, task: str | None = None) -> tuple[str, ...]:
         names = tuple(names)
-        bad = [n for n in names if n not in self.layout]
+        bad = [n for n in names if n not in self.layout.names]
         if bad:
+            what = what if task is None else f"{what} {task!r}"
             raise InputError(f"{what} names unknown variable(s) {bad}; the variables are {', '.join(self.layout.names)}")
         return names
 
-    def _restrict(self, B, name: str):
-        """RREF method (eqs. 24-26): the part of span(B) where the variable ``name`` vanishes.
-        Returns (its basis B C, the coefficients C in terms of B's columns)."""
+    def _restrict(self, B, name: str, key: tuple[str, ...]):
+        """RREF method (eqs. 24-26): the part of span(B) where the variable ``name`` vanishes,
+        B the basis of {``key`` = 0}. Returns (its basis B C, the coefficients C in terms of B's
+        columns)."""
         rows = self.layout.slice(name)
-        k = self._backend.ncols(B)
+        be = self._backend
+        k = be.ncols(B)
         if k == 0 or rows.start == rows.stop:
-            return B, self._backend.eye(k)
-        return self._backend.restrict(B, rows)
+            return B, be.eye(k)
+        scales = self._cache.setdefault("scales", {})  # by Z, beside the bases: a basis serves several RREFs
+        if key not in scales:
+            scales[key] = be.scale(B)
+        return be.restrict(B, rows, scales[key])
 
     def zero_space(self, zero: Iterable[str]):
         """Basis (in work coordinates) of {Z = 0}, one RREF per variable (recursive use); the
@@ -233,16 +261,16 @@ class SolutionSpace:
         cache = self._cache
         B, done = self._work, ()
         for name in names:
-            done = done + (name,)
-            if done not in cache:
-                cache[done] = self._restrict(B, name)
-            B = cache[done][0]
+            key = done + (name,)
+            if key not in cache:
+                cache[key] = self._restrict(B, name, done)
+            B, done = cache[key][0], key
         return B
 
     def subspace(self, name: str, *, zero: Iterable[str] = (), nonzero: Iterable[str] = ()) -> Subspace:
         """The subspace of the task with ``zero`` variables zero and ``nonzero`` ones non-zero."""
-        zero = self._check_names(zero, f"task {name!r}")
-        nonzero = self._check_names(nonzero, f"task {name!r}")
+        zero = self._check_names(zero, "task", name)
+        nonzero = self._check_names(nonzero, "task", name)
         be = self._backend
         BZ = self._zero_space(zero)
         k = be.ncols(BZ)
