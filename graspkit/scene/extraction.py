@@ -145,26 +145,24 @@ class _Batch:
 
     def __init__(self, kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray):
         n, nv = len(contacts), kin.model.nv
-        self.hand = np.array([c.hand_body for c in contacts])
-        self.obj = np.array([c.object_body for c in contacts])
-        self.r_hand = np.array([c.r_hand for c in contacts])
-        self.r_obj = np.array([c.r_object for c in contacts])
+        hand, obj = [c.hand_body for c in contacts], [c.object_body for c in contacts]
+        self._bodies = np.array(hand + obj)  # hand points, then object points
+        self.hand, self.obj = self._bodies[:n], self._bodies[n:]
+        self._r_all = np.array([c.r_hand for c in contacts] + [c.r_object for c in contacts])[..., None]
         self.frames = np.array([c.frame for c in contacts])
-        self.R_ref_T = np.array([kin.R_object_ref[c.object_body].T for c in contacts])
+        self.R_ref_T = np.array([kin.R_object_ref[b] for b in obj]).transpose(0, 2, 1)
         self.B = selections(contacts)
         # fc in the frame axes as a 6-D wrench per contact, (n, 3, 2): force, moment in frame axes
         f6 = (self.B.T @ fc).reshape(n, 2, 3).transpose(0, 2, 1)
         self.f6 = f6
         self.f_ref = self.R_ref_T @ self.frames @ f6  # the same in object-reference axes: constant
-        self.single = len({c.object_body for c in contacts}) == 1
-        self.single_body = contacts[0].object_body
-        self._bodies = np.concatenate([self.hand, self.obj])  # hand points, then object points
-        self._r_all = np.concatenate([self.r_hand, self.r_obj])[..., None]
+        self.single = len(set(obj)) == 1
+        self.single_body = obj[0]
         self.jac = np.zeros((2 * n, 6, nv))  # hand points, then object points; rows: jacp, jacr
         self.jac_h, self.jac_o = self.jac[:n], self.jac[n:]  # (contiguous halves for mj_jac)
         # the mj_jac calls, prepared once: (jacp view, jacr view, body) per point
-        self._calls_h = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_h, self.hand.tolist())]
-        self._calls_o = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_o, self.obj.tolist())]
+        self._calls_h = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_h, hand)]
+        self._calls_o = [(jac[:3], jac[3:], b) for jac, b in zip(self.jac_o, obj)]
         self._jh = self.jac_h.reshape(n * 6, nv)
         self._jo = self.jac_o.reshape(n * 6, nv)
 
