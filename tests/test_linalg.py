@@ -131,7 +131,8 @@ def test_rref_matches_gauss_jordan_elimination(seed, m, b, kind):
     unique = kind != "integers" or len(piv) == m
     cols = slice(None) if unique else slice(0, b)
     np.testing.assert_allclose(R[: len(piv), cols], Rg[: len(piv), cols], atol=1e-10 * scale)
-    np.testing.assert_allclose(R[: len(piv), b:] @ X, R[: len(piv), :b], atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))
+    size = max(1.0, float(np.abs(X).max()))
+    np.testing.assert_allclose(R[: len(piv), b:] @ X, R[: len(piv), :b], atol=1e-10 * scale * size)
     assert np.all(R[len(piv) :, :b] == 0.0)
     E = R[len(piv) :, b:]  # the rows without a pivot: row operations that annihilate X
     np.testing.assert_allclose(E @ X, 0.0, atol=1e-10 * scale * max(1.0, float(np.abs(X).max())))

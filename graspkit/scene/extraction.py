@@ -170,7 +170,7 @@ class _Batch:
         """(J, G^T) at the reference from the point Jacobians of the last :meth:`_forces`:
         B_i [R_c^T jacp; R_c^T jacr] of every contact, stacked; shapes (c, #q) and (c, #u)."""
         n, nv = self.hand.size, kin.model.nv
-        axes = np.concatenate([self.frames, self.frames]).transpose(0, 2, 1)  # R_c^T at the reference, hand and object points
+        axes = np.concatenate([self.frames, self.frames]).transpose(0, 2, 1)  # R_c^T at the reference, each point
         local = np.concatenate([axes @ self.jac[:, :3], axes @ self.jac[:, 3:]], axis=1)  # (2n, 6, nv)
         hand, obj = self.B @ local.reshape(2, 6 * n, nv)
         return hand[:, kin.hand_dofs], obj[:, kin.object_dofs]
@@ -334,7 +334,8 @@ def _analytic(kin: Kinematics, contacts: list[MaterialContact], fc: np.ndarray, 
     # J^T fc (the hand points' wrenches, rows the hand dofs) and G fc (the object points', rows the
     # chain dofs) in one pass: neither set of bodies is moved by the other's dofs, so each set
     # loads only its own rows
-    moving = batch.jac if point == "material" else np.concatenate([jo, jo])  # the hand point moves with its link, or with the object
+    # the hand point moves with its link (material points), or with the object
+    moving = batch.jac if point == "material" else np.concatenate([jo, jo])
     Omega = jo[:, 3:][:, :, phi]  # the object turns the wrenches
     D = force_derivative(kin.tree, d, batch._bodies, np.concatenate([p_hand, p_obj]), np.concatenate([F, F]),
                          np.concatenate([M, M]), batch.jac, moving[:, :3][:, :, phi], np.concatenate([Omega, Omega]),

@@ -9,7 +9,9 @@ __all__ = ["cross", "skew"]
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (3), broadcast: for small arrays, cheaper than ``np.cross``."""
+    """a x b over the last axis (3), broadcast: for small arrays, cheaper than ``np.cross``
+    (finite inputs: arrays of one shape are combined in one matmul, where a non-finite entry
+    would reach every component)."""
     if np.ndim(a) == 1 and np.ndim(b) == 1:  # two vectors: on Python floats
         (a0, a1, a2), (b0, b1, b2) = a, b
         return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
