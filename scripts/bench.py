@@ -15,8 +15,9 @@ installed, the Shadow hand):
   subspace's presented basis (scene loading and settling excluded); stages_s the same per
   stage; ratio = graspkit_s / floor_s; differences_s the extraction by central differences with
   step halving (extraction.method = "differences").
-  Times are the minimum over ``--repeat`` runs (default 100: on this shared machine runs come in
-  spells about 25% apart, and 20 runs often fall in a slow one), on one BLAS thread;
+  Times are the minimum over ``--repeat`` runs (default 100), in 10 rounds that alternate the
+  floor and the analysis (on this shared machine runs come in spells about 25% apart: both see
+  the same ones), on one BLAS thread;
 - batch: ``graspkit batch`` throughput on ``--batch`` small perturbations of the reference
   (contacts re-detected for each) per engine (local, and ray when installed, on one local
   cluster of 2 CPUs, started after every other measurement: its processes share the cores) with
@@ -30,8 +31,9 @@ installed, the Shadow hand):
   against the import of the libraries it needs (import_floor_s: numpy, mujoco, scipy.linalg and
   scipy.spatial in a bare interpreter);
 - sweep: random spatial hands of #q = 10 .. 200 joints (5 per finger, 2 contacts per finger):
-  each stage's time and a bare LU of Phi_d of the same size, with growth exponents fitted to
-  log time against log #q over #q >= 50 (below it fixed per-call costs hide the growth);
+  each stage's time and a bare LU of Phi_d of the same size (the minimum over 10 rounds of
+  ``--repeat`` / 20 runs each, alternating the two), with growth exponents fitted to log time
+  against log #q over #q >= 50 (below it fixed per-call costs hide the growth);
 - contacts: contacts mode on the rolling seed grasps (MuJoCo's own contacts): per replay of every
   unit input at amplitude 1e-3 (settled to 1e-7 of the response, the baseline run excluded), its
   steps, and the whole default validation (every unit input at three amplitudes, with baseline);
@@ -78,6 +80,7 @@ CONTACTS = {
     "seed_power_grasp_rolling": ROOT / "models" / "seed_power_grasp_rolling.toml",
 }
 SWEEP = (10, 20, 50, 100, 200)
+ROUNDS = 10  # runs come in rounds that alternate the analysis and its floor (or the bare LU)
 
 
 def best(fn, repeat: int) -> float:
@@ -115,7 +118,8 @@ def floor(kin: Kinematics, contacts, model: GraspModel, repeat: int) -> float:
     return best(run, repeat)
 
 
-def stages(kin: Kinematics, contacts, fc, model: GraspModel, repeat: int, **conventions) -> dict:
+def stages(kin: Kinematics, contacts, fc, model: GraspModel, repeat: int, differences: bool = True,
+           **conventions) -> dict:
     """graspkit's warm analysis of a grasp, each run on fresh objects (nothing cached between
     runs): the whole and each stage inside it, minimum over ``repeat`` runs."""
     params = {k: v for k, v in model.parameters().items() if k not in ("G", "J", "Qj", "Uj", "Ug")}
@@ -137,12 +141,19 @@ def stages(kin: Kinematics, contacts, fc, model: GraspModel, repeat: int, **conv
             whole.append(t4 - t0)
             for k, dt in zip(names, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
                 parts[k].append(dt)
-    return {
-        "graspkit_s": min(whole),
-        "stages_s": {k: min(v) for k, v in parts.items()},
-        "differences_s": best(lambda: extract(kin, contacts, fc, method="differences", **conventions),
-                              max(1, repeat // 4)),
-    }
+    out = {"graspkit_s": min(whole), "stages_s": {k: min(v) for k, v in parts.items()}}
+    if differences:
+        out["differences_s"] = best(lambda: extract(kin, contacts, fc, method="differences", **conventions),
+                                    max(1, repeat // 4))
+    return out
+
+
+def merged(a: dict | None, b: dict) -> dict:
+    """Two :func:`stages` results as one: the minimum of each figure."""
+    if a is None:
+        return b
+    return {"graspkit_s": min(a["graspkit_s"], b["graspkit_s"]),
+            "stages_s": {k: min(v, b["stages_s"][k]) for k, v in a["stages_s"].items()}}
 
 
 def replays(grasp, repeat: int) -> dict:
@@ -206,12 +217,16 @@ def _sweep_hand(nq: int, seed: int = 0):
 def sweep(repeat: int) -> dict:
     """Stage times and a bare LU against #q (see the module doc), with growth exponents."""
     rows = []
+    runs = max(1, repeat // (2 * ROUNDS))
     for nq in SWEEP:
         kin, contacts, fc, model = _sweep_hand(nq)
         A = phi_d(model)
-        t = stages(kin, contacts, fc, model, max(3, repeat // 4))
+        t, lu = None, np.inf
+        for _ in range(ROUNDS):  # alternating rounds: the analysis and the LU see the same spells of the machine
+            t = merged(t, stages(kin, contacts, fc, model, runs, differences=False))
+            lu = min(lu, best(lambda: scipy.linalg.lu_factor(A, check_finite=False), runs))
         rows.append({"q": nq, "contacts": len(contacts), "phi_d": A.shape[0], **t["stages_s"], "graspkit": t["graspkit_s"],
-                     "lu": best(lambda: scipy.linalg.lu_factor(A, check_finite=False), repeat)})
+                     "lu": lu})
     large = [r for r in rows if r["q"] >= 50]  # past the fixed per-call costs: the growth that stays
     q = np.log([r["q"] for r in large])
     exponents = {k: float(np.polyfit(q, np.log([r[k] for r in large]), 1)[0])
@@ -268,8 +283,13 @@ def main() -> int:
         scene, conv = grasp.scene, grasp.spec.conventions
         kin = Kinematics(scene.model, scene.qpos_ref, scene.hand_dofs, scene.object_dofs)
         contacts = list(grasp.material)
-        f = floor(kin, contacts, grasp.model, args.repeat)
-        t = stages(kin, contacts, grasp.fc, grasp.model, args.repeat, point=conv.jacobian, wrench=conv.wrench)
+        runs, f, t = max(1, args.repeat // ROUNDS), np.inf, None
+        for _ in range(ROUNDS):  # alternating rounds: the floor and the analysis see the same spells of the machine
+            f = min(f, floor(kin, contacts, grasp.model, runs))
+            t = merged(t, stages(kin, contacts, grasp.fc, grasp.model, runs, differences=False,
+                                 point=conv.jacobian, wrench=conv.wrench))
+        t["differences_s"] = best(lambda: extract(kin, contacts, grasp.fc, method="differences", point=conv.jacobian,
+                                                  wrench=conv.wrench), max(1, args.repeat // 4))
         sz = grasp.model.sizes
         r = results[name] = {"floor_s": f, **t, "ratio": t["graspkit_s"] / f, "joints": sz["q"],
                              "contacts": len(grasp.contacts), "fc": sz["fc"], "fgm": list(assemble_fgm(grasp.model).shape)}
