@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from graspkit.algebra.linalg import (
     column_scaling,
     equilibrate,
+    orthogonal_complement,
     orthonormal_basis,
     rref,
     rref_exact,
@@ -212,6 +213,21 @@ def test_orthonormal_basis_spans_the_columns(seed, n, k):
     assert Q.shape == (n, k)
     np.testing.assert_allclose(Q.T @ Q, np.eye(k), atol=1e-12)
     np.testing.assert_allclose(Q @ (Q.T @ A), A, atol=1e-10 * max(1.0, float(np.abs(A).max(initial=0.0))))
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.integers(0, 12))
+def test_orthogonal_complement_completes_the_span_to_an_orthonormal_basis(seed, n, m):
+    """[Q_C, complement] is an orthogonal n x n matrix, Q_C spanning C: the complement is
+    orthonormal, orthogonal to C and of dimension n - m."""
+    rng = np.random.default_rng(seed)
+    m = min(m, n)
+    C = rng.normal(size=(n, m)) * 10.0 ** rng.uniform(-3, 3, size=m)
+    K = orthogonal_complement(C)
+    assert K.shape == (n, n - m)
+    full = np.hstack([orthonormal_basis(C), K])
+    np.testing.assert_allclose(full.T @ full, np.eye(n), atol=1e-12)
+    np.testing.assert_allclose(K.T @ (C / np.linalg.norm(C, axis=0)), 0.0, atol=1e-12)
 
 
 @settings(max_examples=100, deadline=None)

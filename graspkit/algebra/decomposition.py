@@ -46,6 +46,7 @@ from .linalg import (
     equilibrate,
     nullspace,
     nullspace_exact,
+    orthogonal_complement,
     orthonormal_basis,
     rationalize,
     rref_exact,
@@ -103,18 +104,6 @@ class Subspace:
         return self.layout.split(self.basis[:, i])
 
 
-def _orthogonal_complement(C: np.ndarray) -> np.ndarray:
-    """(k, k - m): an orthonormal basis of the orthogonal complement of the span of C (k, m), of
-    full column rank (the last columns of Q in C = Q R)."""
-    k, m = C.shape
-    if m == 0:
-        return np.eye(k)
-    qr, tau, _, _ = lapack.dgeqrf(C)
-    if m < k:
-        qr = np.concatenate([qr, np.zeros((k, k - m))], axis=1)
-    return lapack.dorgqr(qr, tau)[0][:, m:]
-
-
 class _Float:
     exact = False
 
@@ -146,7 +135,7 @@ class _Float:
         RREF before them). One coefficient matrix has full column rank: its columns are rows of
         an RREF's row operations, whose singular values are at least 1 ([-L2 L1^-1, I] P)."""
         if len(coefficients) == 1:  # one span: of full rank (rows of an invertible row-operation matrix)
-            return _orthogonal_complement(coefficients[0])
+            return orthogonal_complement(coefficients[0])
         C = np.hstack(coefficients)
         norms = np.sqrt(np.einsum("ij,ij->j", C, C))
         kept = norms > 0

@@ -23,7 +23,6 @@ actuation's reference), always with one name per block.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +30,7 @@ import numpy as np
 from ..model.actuation import Actuation, actuation
 from ..model.grasp_model import GraspModel
 from ..model.layout import BlockLayout
+from .linalg import identity
 
 __all__ = ["VARIABLES", "EQUATIONS", "EQUATION_NUMBERS", "FGM", "assemble_fgm"]
 
@@ -81,14 +81,6 @@ class FGM:
         return self.matrix @ vector
 
 
-@functools.lru_cache(maxsize=32)
-def _identity(n: int) -> np.ndarray:
-    """A read-only identity (the recipes' identity blocks are copied into the FGM)."""
-    eye = np.eye(n)
-    eye.setflags(write=False)
-    return eye
-
-
 def assemble_fgm(model: GraspModel) -> FGM:
     """Assemble eq. (14), or its analogue for ``model.actuation``, from a :class:`GraspModel`."""
     act = model.actuation
@@ -97,7 +89,7 @@ def assemble_fgm(model: GraspModel) -> FGM:
     rows = BlockLayout(act.equation_names, tuple(model.size_of[e.size] for e in act.equations))
     M = np.zeros((rows.total, cols.total))
     params = model.parameters()
-    eye = lambda key: _identity(model.size_of[key])  # noqa: E731
+    eye = lambda key: identity(model.size_of[key])  # noqa: E731 (read-only: the blocks are copied in)
     written = set()
     for e in act.equations:
         for variable, recipe in e.terms:

@@ -23,6 +23,8 @@ __all__ = [
     "equilibrate",
     "column_scaling",
     "orthonormal_basis",
+    "orthogonal_complement",
+    "identity",
     "nullspace",
     "rationalize",
     "nullspace_exact",
@@ -73,7 +75,7 @@ def _eliminate_by_lu(R: np.ndarray, r: int, ncols: int, tol: float) -> int:
     PR = R if perm is None else R[perm]  # unpermuted: R itself (its rows j: are read before written)
     Y = blas.dtrsm(1.0, lu[:j, :j], PR[:j], lower=1, diag=1)  # L1^-1 T (BLAS: no LAPACK checks)
     R[:j] = blas.dtrsm(1.0, lu[:j, :j], Y, lower=0)
-    R[:j, :j] = _identity(j)  # the pivot columns exactly, as the elimination clears them
+    R[:j, :j] = identity(j)  # the pivot columns exactly, as the elimination clears them
     if R.shape[0] > j:
         R[j:] = PR[j:] - L2 @ Y
         R[j:, :j] = 0.0
@@ -136,10 +138,10 @@ def rref_transform(X: np.ndarray, *, tol: float) -> np.ndarray:
         A = X if pivots == list(range(k)) else X[:, pivots]
         lu, ipiv, _ = lapack.dgetrf(A[:, :k] if A.shape[1] > k else A)
         perm, _ = _leading_rows(lu, ipiv, k, k)
-        P = _identity(k) if perm is None else _identity(k)[perm]
+        P = identity(k) if perm is None else identity(k)[perm]
         Y = blas.dtrsm(1.0, lu, P, lower=1, diag=1)
         return blas.dtrsm(1.0, lu, Y, lower=0)
-    R, _ = rref(np.hstack([X, _identity(k)]), tol=tol, ncols=n)
+    R, _ = rref(np.hstack([X, identity(k)]), tol=tol, ncols=n)
     return R[:, n:]
 
 
@@ -155,17 +157,17 @@ def _reduce(X: np.ndarray, tol: float, offset: int = 0) -> tuple[np.ndarray, lis
     row operations compose."""
     k, n = X.shape
     if k == 0 or n == 0:
-        return _identity(k).copy(), []
+        return identity(k).copy(), []
     if k == 1:  # one row: its first entry above tol is its pivot
         above = abs(X[0]) > tol
-        return (np.zeros((0, 1)), [offset + int(above.argmax())]) if above.any() else (_identity(1).copy(), [])
+        return (np.zeros((0, 1)), [offset + int(above.argmax())]) if above.any() else (identity(1).copy(), [])
     c = 0
     lu, ipiv, _ = lapack.dgetrf(X)
     j = _leading_pivots(lu, min(k, n), tol)
     if j == 0:  # column 0 has no pivot: pass over the columns without one
         above = abs(X).max(axis=0) > tol
         if not above.any():  # no pivot: every row is null
-            return _identity(k).copy(), []
+            return identity(k).copy(), []
         c = int(above.argmax())
         X, n = X[:, c:], n - c
         lu, ipiv, _ = lapack.dgetrf(X)
@@ -174,7 +176,7 @@ def _reduce(X: np.ndarray, tol: float, offset: int = 0) -> tuple[np.ndarray, lis
     pivots = list(range(offset + c, offset + c + j))
     perm, L2 = _leading_rows(lu, ipiv, j, r)
     M = blas.dtrsm(1.0, lu[:j, :j], L2, side=1, lower=1, diag=1)  # L2 L1^-1
-    E = np.concatenate((-M, _identity(k - j)), axis=1)  # [-L2 L1^-1, I] P, before P
+    E = np.concatenate((-M, identity(k - j)), axis=1)  # [-L2 L1^-1, I] P, before P
     if perm is not None:
         inverse = [0] * k
         for col, row in enumerate(perm):
@@ -187,7 +189,8 @@ def _reduce(X: np.ndarray, tol: float, offset: int = 0) -> tuple[np.ndarray, lis
 
 
 @functools.lru_cache(maxsize=64)
-def _identity(n: int) -> np.ndarray:
+def identity(n: int) -> np.ndarray:
+    """A shared read-only n x n identity (copy it to write into it)."""
     eye = np.eye(n)
     eye.setflags(write=False)
     return eye
@@ -262,6 +265,19 @@ def orthonormal_basis(A: np.ndarray) -> np.ndarray:
         return np.zeros((n, 0))
     qr, tau, _, _ = lapack.dgeqrf(A)
     return lapack.dorgqr(qr[:, :k], tau)[0]
+
+
+def orthogonal_complement(C: np.ndarray) -> np.ndarray:
+    """(k, k - m): an orthonormal basis of the orthogonal complement of the span of C (k, m), C of
+    full column rank: the last columns of the full Q of C = Q R (geqrf and orgqr, as
+    :func:`orthonormal_basis`)."""
+    k, m = C.shape
+    if m == 0:
+        return np.eye(k)
+    qr, tau, _, _ = lapack.dgeqrf(C)
+    if m < k:
+        qr = np.concatenate([qr, np.zeros((k, k - m))], axis=1)
+    return lapack.dorgqr(qr, tau)[0][:, m:]
 
 
 def equilibrate(A: np.ndarray, *, iterations: int = 1) -> tuple[np.ndarray, np.ndarray]:

@@ -49,13 +49,12 @@ def as_stiffness(value, *, name: str, block_sizes: Sequence[int], allow_zero: bo
     if n and scale == 0.0 and not allow_zero:
         raise StiffnessError(f"{name} is zero; a stiffness must be positive definite")
     if n and scale > 0.0:
-        diagonal = np.diagonal(matrix)
-        if np.count_nonzero(matrix) == np.count_nonzero(diagonal):  # diagonal: its entries are its spectrum
-            _check_definite(name, float(diagonal.min()), float(diagonal.max()), allow_zero)
-        else:  # check symmetry
+        symmetric = matrix
+        if np.count_nonzero(matrix) != np.count_nonzero(np.diagonal(matrix)):  # not diagonal: check symmetry
             if float(abs(matrix - matrix.T).max()) > _SYMMETRY_RTOL * scale:
                 raise StiffnessError(f"{name} is not symmetric; a stiffness matrix must be symmetric positive definite")
-            _check_definite(name, *_extreme_eigenvalues(0.5 * (matrix + matrix.T), sizes), allow_zero)
+            symmetric = 0.5 * (matrix + matrix.T)
+        _check_definite(name, *_extreme_eigenvalues(symmetric, sizes), allow_zero)
     matrix = np.ascontiguousarray(matrix, dtype=float)
     matrix.setflags(write=False)
     return matrix
