@@ -32,17 +32,8 @@ from collections.abc import Sequence
 from . import __version__
 from .algebra.linalg import DEFAULT_RTOL
 from .commands import (  # noqa: F401 - view_command, viewer_url re-exported
-    choose_gl,
-    cmd_batch,
-    cmd_optimize,
-    cmd_quality,
-    cmd_render,
-    cmd_report,
-    cmd_steer,
-    cmd_view,
-    mujoco_quietly,
-    view_command,
-    viewer_url,
+    choose_gl, cmd_batch, cmd_optimize, cmd_quality, cmd_render, cmd_report, cmd_steer, cmd_view, mujoco_quietly,
+    view_command, viewer_url, warn_hand,
 )
 from .commands import progress as _progress
 from .commands import refuse_existing as _refuse_existing
@@ -270,7 +261,9 @@ def cmd_analyze(args) -> int:
         grasp = load_grasp(args.file, progress=_progress)
         given = values or dict(grasp.spec.inputs.values)
         inputs = grasp.inputs
-        result = analyze(grasp.model, inputs=inputs, values=given, extra=grasp.extra(matrices=args.matrices),
+        extra = grasp.extra(matrices=args.matrices, check=True)
+        warn_hand(args.file, extra["hand_check"])
+        result = analyze(grasp.model, inputs=inputs, values=given, extra=extra,
                          quality=True, cones=grasp.friction_cones(), **options)
     else:
         from .io.matrixfile import load_matrix_file

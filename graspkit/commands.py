@@ -23,6 +23,14 @@ def progress(message: str) -> None:
     print(f"graspkit: {message}", file=sys.stderr)
 
 
+def warn_hand(path, check: dict) -> None:
+    """One warning line on stderr when a spec's model of the hand is not MuJoCo's (its hand check)."""
+    if not check["agrees"]:
+        print(f"graspkit: warning: {path}: graspkit's model of the hand is not the hand MuJoCo simulates (max relative "
+              f"difference {check['max_relative_difference']:.2g}; see 'hand model vs MuJoCo's forces' in the report)",
+              file=sys.stderr)
+
+
 def refuse_existing(path, force: bool) -> None:
     """Before any slow work: a file the user has is never overwritten without --force."""
     from pathlib import Path

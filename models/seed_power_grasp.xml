@@ -9,9 +9,12 @@
   from the square, so that its side passes exactly through the corner (1,-1) or (1,1).
 
   The object sits on its virtual chain (MODEL_CONVENTIONS.md): slide x, slide y, hinge z.
-  Joint stiffness 10 N m/rad is the paper's K_q; graspkit reads it from here.
+  Joint stiffness 10 N m/rad is the paper's K_q; graspkit reads it from here. Each spring's
+  springref is where it pushes with the paper's preload at the grasp (tau = J^T fc = 10 springref),
+  so that MuJoCo's own forces on the hand hold the preload the specs give.
 -->
 <mujoco model="seed_power_grasp">
+  <compiler angle="radian"/>
   <option gravity="0 0 0" timestep="0.002"/>
   <default>
     <joint type="hinge" axis="0 0 1" stiffness="10" damping="1"/>
@@ -31,16 +34,16 @@
     </body>
     <!-- finger 1 (right) -->
     <body name="f1l1" pos="1.5 -2.5 0">
-      <joint name="f1j1"/>
+      <joint name="f1j1" springref="0.5"/>
       <geom name="f1g1" fromto="0 0 0 0 1 0" mass="0.1"/>
       <body name="f1l2" pos="0 1 0">
-        <joint name="f1j2"/>
+        <joint name="f1j2" springref="0.3"/>
         <geom name="f1g2" fromto="0 0 0 -1 0 0" mass="0.1"/>
         <body name="f1l3" pos="-1 0 0">
-          <joint name="f1j3"/>
+          <joint name="f1j3" springref="0.3"/>
           <geom name="f1g3" fromto="0.0707106781186548 -0.0707106781186548 0 1.5707106781186548 1.4292893218813452 0" mass="0.1"/>
           <body name="f1l4" pos="1.5 1.5 0">
-            <joint name="f1j4"/>
+            <joint name="f1j4" springref="0.2"/>
             <geom name="f1g4" fromto="0.0707106781186548 0.0707106781186548 0 -1.4292893218813452 1.5707106781186548 0" mass="0.1"/>
           </body>
         </body>
@@ -48,16 +51,16 @@
     </body>
     <!-- finger 2 (left): the mirror image about x = 0 -->
     <body name="f2l1" pos="-1.5 -2.5 0">
-      <joint name="f2j1"/>
+      <joint name="f2j1" springref="-0.5"/>
       <geom name="f2g1" fromto="0 0 0 0 1 0" mass="0.1"/>
       <body name="f2l2" pos="0 1 0">
-        <joint name="f2j2"/>
+        <joint name="f2j2" springref="-0.3"/>
         <geom name="f2g2" fromto="0 0 0 1 0 0" mass="0.1"/>
         <body name="f2l3" pos="1 0 0">
-          <joint name="f2j3"/>
+          <joint name="f2j3" springref="-0.3"/>
           <geom name="f2g3" fromto="-0.0707106781186548 -0.0707106781186548 0 -1.5707106781186548 1.4292893218813452 0" mass="0.1"/>
           <body name="f2l4" pos="-1.5 1.5 0">
-            <joint name="f2j4"/>
+            <joint name="f2j4" springref="-0.2"/>
             <geom name="f2g4" fromto="-0.0707106781186548 0.0707106781186548 0 1.4292893218813452 1.5707106781186548 0" mass="0.1"/>
           </body>
         </body>

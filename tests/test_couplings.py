@@ -78,17 +78,20 @@ def test_a_missing_sigma_is_caught_by_simulation():
     assert min(o for o in v.cases[0].order.values() if o is not None) < 1.2
 
 
-def write_spec(tmp_path, text, mjcf="seed_coupled_joints.xml"):
+def write_spec(tmp_path, text, mjcf="seed_coupled_joints.xml", top=""):
     common = (MODELS / "seed_compliant_joints.toml").read_text()
     body = common[common.index("planar = true"):common.index("[stiffness]")]
     path = tmp_path / "spec.toml"
-    path.write_text(f'mjcf = "{MODELS / mjcf}"\nobject = "object"\n{body}\n{text}')
+    path.write_text(f'mjcf = "{MODELS / mjcf}"\nobject = "object"\n{top}{body}\n{text}')
     return path
 
 
 def test_a_spec_overrides_the_mjcf_chain_and_matrices(tmp_path):
-    path = write_spec(tmp_path, '[stiffness]\nkc = 10.0\nkq = 3.0\n[actuation]\nparts = ["compliant_joints"]\n')
-    grasp = load_grasp(path, **QUIET)
+    spec = '[stiffness]\nkc = 10.0\nkq = 3.0\n[actuation]\nparts = ["compliant_joints"]\n'
+    with pytest.raises(SpecError, match="does not hold: equality 'f1_distal'; equality 'f2_distal'"):
+        load_grasp(write_spec(tmp_path, spec), **QUIET)  # the joint couplings still act in MuJoCo
+    grasp = load_grasp(write_spec(tmp_path, spec, top='leave_out = ["equality:f1_distal", "equality:f2_distal"]\n'), **QUIET)
+    assert any(n.startswith("left out") and "equality:f2_distal" in n for n in grasp.notes)
     assert grasp.model.actuation.parts == ("compliant_joints",) and grasp.sources["actuation"] == "from the spec"
     np.testing.assert_array_equal(grasp.model.Kq, 3.0 * np.eye(8))
     path = write_spec(tmp_path, '[stiffness]\nkc = 10.0\nkt = 5.0\n[tendon]\nR = [[1, 0, 0, 0, 0, 0, 0, 0]]\n',
@@ -124,9 +127,13 @@ def test_tendon_and_joint_actuators_together_need_the_spec_to_say(tmp_path):
     path = write_spec(tmp_path, "[stiffness]\nkc = 10.0\n", mjcf=str(xml))
     with pytest.raises(SceneError, match="f1j2 have position actuators of their own.*state \\[actuation\\] parts"):
         load_grasp(path, **QUIET)
-    path = write_spec(tmp_path, '[stiffness]\nkc = 10.0\n[actuation]\nparts = ["compliant_joints"]\n', mjcf=str(xml))
-    grasp = load_grasp(path, **QUIET)
+    spec = '[stiffness]\nkc = 10.0\n[actuation]\nparts = ["compliant_joints"]\n'
+    with pytest.raises(SpecError, match="does not hold: actuator 'motor'\\. "):  # the tendon's motor still pulls
+        load_grasp(write_spec(tmp_path, spec, mjcf=str(xml)), **QUIET)
+    grasp = load_grasp(write_spec(tmp_path, spec, mjcf=str(xml), top='leave_out = ["actuator:motor"]\n'), **QUIET)
     assert any("couplings are not read" in n for n in grasp.notes)
+    kq = np.diag(grasp.model.Kq)  # f1j2's position actuator (kp 5) in parallel with its return spring
+    assert kq[1] == pytest.approx(5.0 + grasp.scene.model.jnt_stiffness[grasp.scene.hand_joints[1]])
 
 
 def test_analyze_json_reports_the_actuation(capsys):

@@ -26,6 +26,6 @@ def test_readme_python_example_runs(capsys, tmp_path):
 def test_readme_names_the_commands_ci_runs():
     readme = (ROOT / "README.md").read_text()
     ci = (ROOT / ".ci" / "run").read_text()
-    test_command = 'pip install -e ".[test,hands]" && python -m pytest -q'
+    test_command = 'pip install -e ".[test,hands]" && pip install --no-deps dexterity==0.0.15 && python -m pytest -q'
     assert test_command in readme and test_command in ci
     assert "pip install -e . && graspkit analyze models/seed_power_grasp_synergy.toml" in readme

@@ -21,7 +21,7 @@ def _object_on_finger(xml: str) -> str:
     block = re.search(r'    <body name="object".*?\n    </body>\n', xml, re.S).group(0)
     xml = xml.replace(block, "")
     inner = block.replace('<body name="object" childclass="object">', '<body name="object" childclass="object" pos="-1.5 2.5 0">')
-    return xml.replace('<joint name="f1j1"/>', '<joint name="f1j1"/>\n' + inner, 1)
+    return xml.replace('<joint name="f1j1" springref="0.5"/>', '<joint name="f1j1" springref="0.5"/>\n' + inner, 1)
 
 
 SCENES = [

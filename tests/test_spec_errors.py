@@ -64,7 +64,7 @@ def test_not_toml(tmp_path):
 
 
 def test_mjcf_that_does_not_compile_names_file_and_line(tmp_path):
-    message = error_of(write(tmp_path, SEED_TOML, SEED_XML.replace('<joint name="f1j2"/>', '<joint name="f1j2" typo="1"/>')))
+    message = error_of(write(tmp_path, SEED_TOML, SEED_XML.replace('<joint name="f1j2"', '<joint name="f1j2" typo="1"')))
     assert "MuJoCo could not compile it" in message and "seed_power_grasp.xml" in message and "line" in message
 
 
@@ -141,20 +141,31 @@ def test_missing_synergy_stiffness(tmp_path):
     assert "stiffness.ks" in error_of(pinch(tmp_path, lambda t: t.replace("ks = 100.0", "")))
 
 
-def test_hand_hand_contacts_are_excluded_and_said(tmp_path):
-    # two spheres on the fingers' base links touch at x = 0: a contact between hand links
+def test_hand_hand_contacts_are_refused_by_name_left_out_on_request_or_read_from_mujoco(tmp_path):
+    # two spheres on the fingers' base links overlap by 2 mm at x = 0: a contact between hand links
+    # that MuJoCo pushes on
     xml = SEED_XML.replace(
         '<geom name="f1g1" fromto="0 0 0 0 1 0" mass="0.1"/>',
         '<geom name="f1g1" fromto="0 0 0 0 1 0" mass="0.1"/>'
-        '<geom name="f1knob" type="sphere" pos="-1.4 0 0" size="0.1" contype="3" conaffinity="3"/>',
+        '<geom name="f1knob" type="sphere" pos="-1.401 0 0" size="0.1" contype="3" conaffinity="3"/>',
     ).replace(
         '<geom name="f2g1" fromto="0 0 0 0 1 0" mass="0.1"/>',
         '<geom name="f2g1" fromto="0 0 0 0 1 0" mass="0.1"/>'
-        '<geom name="f2knob" type="sphere" pos="1.4 0 0" size="0.1" contype="3" conaffinity="3"/>',
+        '<geom name="f2knob" type="sphere" pos="1.401 0 0" size="0.1" contype="3" conaffinity="3"/>',
     )
-    grasp = load_grasp(write(tmp_path, SEED_TOML, xml))
-    assert any("1 contact(s) between hand links excluded" in n for n in grasp.notes)
-    assert len(grasp.contacts) == 4
+    message = error_of(write(tmp_path, SEED_TOML, xml))
+    assert "contact between hand links or with the world 'f1knob/f2knob'" in message
+    assert 'leave_out = ["contact:f1knob/f2knob"]' in message and 'stiffness.kq = "mujoco"' in message
+    grasp = load_grasp(write(tmp_path, 'leave_out = ["contact:f1knob/f2knob"]\n' + SEED_TOML, xml))
+    assert any("1 contact(s) between hand links are not grasp contacts" in n for n in grasp.notes)
+    assert any("left out" in n and "contact:f1knob/f2knob" in n for n in grasp.notes)
+    assert [e.key for e in grasp.left_out] == ["contact:f1knob/f2knob"] and len(grasp.contacts) == 4
+    message = error_of(write(tmp_path, 'leave_out = ["contact:f1knob/nothing"]\n' + SEED_TOML, xml))
+    assert "leave_out names 'contact:f1knob/nothing', which is no element of the MJCF" in message
+    assert "contact:f1knob/f2knob" in message
+    # an element of the MJCF that does not act here (another configuration's contact) may be listed
+    grasp = load_grasp(write(tmp_path, 'leave_out = ["contact:f1knob/f2knob", "contact:f1g1/f2g1"]\n' + SEED_TOML, xml))
+    assert [e.key for e in grasp.left_out] == ["contact:f1knob/f2knob"]
 
 
 def test_cli_spec_error_is_one_line(tmp_path, capsys):

@@ -156,7 +156,8 @@ def detect_contacts(spec, m, d, qpos, obj_tree, moved, notes) -> list[DetectedCo
                 )
             )
         if hand_hand:
-            notes.append(f"contacts: {hand_hand} contact(s) between hand links excluded (the model has hand/object contacts only)")
+            notes.append(f"contacts: {hand_hand} contact(s) between hand links are not grasp contacts (they act on the hand: "
+                         "see what MuJoCo applies to the hand)")
         if environment:
             notes.append(f"contacts: {environment} contact(s) between the object and the environment excluded")
         if not found:

@@ -23,14 +23,15 @@ import mujoco
 import numpy as np
 
 from .._threads import one_blas_thread
-from ..errors import InputError, SceneError, SpecError
-from ..model.actuation import SOFT_SYNERGY, actuation
+from ..errors import InputError, SpecError
 from ..model.friction import FrictionCones, boundary_notes
 from ..model.grasp_model import GraspModel
 from ..model.synergy import SynergyMap
+from .chain import actuation_of
 from .contact_models import ContactInfo, contact_frames
-from .couplings import Coupling, mjcf_coupling, position_kps
 from .detection import normal_stiffnesses, pair_wrenches
+from .hand_check import HandCheck, check_hand, refuse_unmodelled, unmodelled
+from .hand_forces import HandElement, HandForces, hand_elements, hand_forces
 from .extraction import (
     Extraction,
     Kinematics,
@@ -40,8 +41,7 @@ from .extraction import (
 )
 from .rolling import rolling_contacts, sticking_stiffness
 from .scene import Scene, load_scene
-from .spec import GraspSpec, load_spec
-from .user_code import call_user_code, import_user_code
+from .spec import MUJOCO, GraspSpec, load_spec
 
 __all__ = ["Grasp", "load_grasp"]
 
@@ -63,6 +63,16 @@ class Grasp:
     material: tuple[MaterialContact, ...] = field(default=(), repr=False, compare=False)
     #: the synergy map psi(sigma) of a hard synergy (constant S unless configuration-dependent)
     synergy: SynergyMap | None = field(default=None, repr=False, compare=False)
+    #: what MuJoCo applies to the hand at the reference (graspkit.scene.hand_forces), and what of
+    #: it the spec's leave_out leaves out of the model
+    elements: tuple[HandElement, ...] = field(default=(), repr=False, compare=False)
+    left_out: tuple[HandElement, ...] = field(default=(), repr=False, compare=False)
+    #: MuJoCo's hand forces linearized, where computed (stiffness.kq = "mujoco", or check_hand)
+    forces: HandForces | None = field(default=None, repr=False, compare=False)
+
+    def hand_check(self) -> HandCheck:
+        """This grasp's model of the hand against MuJoCo's forces (:mod:`graspkit.scene.hand_check`)."""
+        return check_hand(self, forces=self.forces)
 
     @property
     def reference_qpos(self) -> np.ndarray:
@@ -105,8 +115,9 @@ class Grasp:
         lines.extend(f"note: {n}" for n in self.notes)
         return lines
 
-    def extra(self, *, matrices: bool = False) -> dict:
-        """What the analysis JSON adds for a spec: contacts, joints, sources and certificates."""
+    def extra(self, *, matrices: bool = False, check: bool = False) -> dict:
+        """What the analysis JSON adds for a spec: contacts, joints, sources and certificates;
+        with ``check``, the hand model against MuJoCo's forces (:meth:`hand_check`)."""
         doc = {
             "spec": str(self.spec.path),
             "mjcf": str(self.spec.mjcf),
@@ -120,8 +131,13 @@ class Grasp:
                             "contact": self.spec.conventions.contact},
             "extraction": self.extraction.certificate(),
             "notes": list(self.notes),
+            "left_out": [e.key for e in self.left_out],
             "report_lines": self.report_lines(),
         }
+        if check:
+            result = self.hand_check()
+            doc["hand_check"] = result.to_dict()
+            doc["report_lines"] = doc["report_lines"] + result.lines()
         if matrices:
             doc["matrices"] = {k: v.tolist() for k, v in self.matrices().items()}
         return doc
@@ -161,7 +177,20 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
     Kc = _kc(spec, scene, material, sources, notes)
     if rolling is not None:
         Kc = sticking_stiffness(spec, scene, material, Kc, sources, notes, ex.J, ex.G)
-    params, synergy = _actuation(spec, scene, ex.J.T @ fc, sources, notes)
+    mujoco_kq = isinstance(spec.stiffness.kq, str) and spec.stiffness.kq == MUJOCO
+    scratch = None
+    if template is not None:  # one data to evaluate MuJoCo's forces on the hand in, for every row
+        if "hand_data" not in template.derived:
+            template.derived["hand_data"] = mujoco.MjData(scene.source_model)
+        scratch = template.derived["hand_data"]
+    forces = hand_forces(scene, parts=False, scratch=scratch) if mujoco_kq else None
+    params, synergy = actuation_of(spec, scene, ex.J.T @ fc, sources, notes, forces)
+    elements = forces.elements if forces is not None else hand_elements(scene, scratch=scratch)
+    left = refuse_unmodelled(spec, elements, unmodelled(scene, elements, sources, params["actuation"].parts),
+                             scene.source_model)
+    if left:
+        notes.append("left out (MuJoCo applies them to the hand, the model does not hold them): "
+                     + ", ".join(e.key for e in left))
     try:
         model = GraspModel(G=ex.G, J=ex.J, Qj=ex.Qj, Uj=ex.Uj, Ug=ex.Ug, Qg=ex.Qg, Kc=Kc, contact_sizes=sizes, **params)
     except InputError as exc:
@@ -188,7 +217,7 @@ def _load(spec: GraspSpec, progress, qpos, model, template=None) -> Grasp:
     )
     notes += boundary_notes(_cones(infos, material), fc, [f"contact {c.index} ({c.hand_body}/{c.hand_geom})" for c in infos])
     return Grasp(spec, model, infos, tuple(scene.hand_joint_names), ex, fc, w0, sources, tuple(notes), scene,
-                 tuple(material), synergy)
+                 tuple(material), synergy, tuple(elements), tuple(left), forces)
 
 
 def _cones(contacts, material) -> FrictionCones:
@@ -205,148 +234,6 @@ def _friction(spec: GraspSpec, m, c) -> tuple[float, float]:
     if given is None:
         return float(mjcf[0]), float(mjcf[1])
     return given[0], given[1] if given[1] is not None else float(mjcf[1])
-
-
-def _actuation(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, notes: list) -> tuple[dict, SynergyMap | None]:
-    """The actuation chain and its matrices (GraspModel keyword arguments), and the synergy map."""
-    where = f"{spec.path}: "
-    try:
-        coupling = mjcf_coupling(scene.model, scene.hand_joints, scene.qpos_ref, where=where)
-    except SceneError as exc:
-        if spec.actuation.parts is None:
-            raise
-        coupling = None
-        notes.append(f"the MJCF's couplings are not read ({exc}); the spec states the chain")
-    if spec.actuation.parts is not None:
-        parts = spec.actuation.parts
-        sources["actuation"] = "from the spec"
-    elif coupling is not None:
-        parts = coupling.parts
-        sources["actuation"] = f"from {coupling.source}"
-    else:
-        parts = SOFT_SYNERGY
-        sources["actuation"] = "the soft synergy (default: the MJCF defines no coupling)"
-    act = actuation(parts)
-    if coupling is not None and coupling.parts != act.parts:
-        coupling = None  # the spec chose another chain: the MJCF's matrices do not belong to it
-    if coupling is not None:
-        notes.extend(coupling.notes)
-    nq = len(scene.hand_joints)
-    joints = ", ".join(scene.hand_joint_names)
-    params: dict = {"actuation": act}
-    synergy = None
-    if "Kq" in act.parameters:
-        params["Kq"] = _kq(spec, scene, sources)
-    if "S" in act.parameters:
-        synergy = _synergy(spec, coupling, nq, joints, sources)
-        params["S"] = synergy.matrix()
-        params["Sigma"], err = synergy.sigma_term(tau0)
-        if np.any(params["Sigma"]):
-            notes.append(f"configuration-dependent synergy: Sigma = d(S^T tau)/dsigma at tau0 = J^T fc "
-                         f"(error estimate {err:.1e})")
-    if "Ks" in act.parameters:
-        if spec.stiffness.ks is not None:
-            params["Ks"], sources["Ks"] = spec.stiffness.ks, "from the spec"
-        elif coupling is not None and coupling.Ks is not None:
-            params["Ks"] = coupling.Ks
-            sources["Ks"] = f"from the MJCF position-actuator kp of the synergy joints {', '.join(coupling.names)}"
-        else:
-            raise SpecError(
-                f"{spec.path}: stiffness.ks (the synergy stiffness K_sigma) is missing; no MJCF element states it "
-                "(position actuators on the synergy joints of joint equality couplings would). Give a number, a "
-                "diagonal or a matrix"
-            )
-    if "R" in act.parameters:
-        R = spec.actuation.R if spec.actuation.R is not None else (coupling.R if coupling is not None else None)
-        if R is None:
-            raise SpecError(f"{spec.path}: tendon.R is missing and the MJCF has no position-actuated fixed tendons over "
-                            f"the hand joints ({joints}); give [tendon] R, one row of joint coefficients per tendon")
-        if R.shape[1] != nq:
-            raise SpecError(f"{spec.path}: tendon.R has {R.shape[1]} columns; expected one per hand joint ({nq}: {joints})")
-        params["R"] = R
-        sources["R"] = "from the spec" if spec.actuation.R is not None else f"from {coupling.source}"
-        for key, what in (("Kt", "kt"), ("Ke", "ke")):
-            value = getattr(spec.stiffness, what)
-            if value is not None:
-                params[key], sources[key] = value, "from the spec"
-            elif coupling is not None:
-                params[key] = getattr(coupling, key)
-                sources[key] = ("from the MJCF tendon actuators' kp" if key == "Kt" else "from the MJCF joint stiffness")
-            elif key == "Kt":
-                kp = position_kps(scene.model, mujoco.mjtTrn.mjTRN_TENDON)
-                raise SpecError(f"{spec.path}: stiffness.kt (the tendon series stiffness) is missing"
-                                + ("" if np.any(kp) else " and the MJCF has no position actuator on a tendon"))
-            else:
-                params[key] = None
-                sources[key] = "zero (no return springs)"
-    owners = {"kq": ("Kq", "compliant_joints"), "ks": ("Ks", "compliant_synergy"), "kt": ("Kt", "adaptive_synergy"),
-              "ke": ("Ke", "adaptive_synergy")}
-    unused = [key for key, (name, _) in owners.items()
-              if getattr(spec.stiffness, key) is not None and name not in act.parameters]
-    if unused:
-        raise SpecError(
-            f"{spec.path}: stiffness.{', stiffness.'.join(unused)} given, but the actuation {act.describe()} has no "
-            + ", ".join(sorted({owners[u][1] for u in unused}))
-        )
-    return params, synergy
-
-
-def _synergy(spec, coupling: Coupling | None, nq: int, joints: str, sources: dict) -> SynergyMap:
-    S = spec.actuation.S
-    if S is not None:
-        if S.shape[0] != nq:
-            raise SpecError(
-                f"{spec.path}: synergy.S has {S.shape[0]} rows; expected one per hand joint ({nq}: {joints})"
-            )
-        sources["S"] = "from the spec"
-        return SynergyMap.constant(S)
-    if spec.actuation.function is not None:
-        synergy = _load_function(spec, nq)
-        sources["S"] = (f"from the spec's synergy.function {spec.actuation.function} at the reference "
-                        f"(ran code: {(spec.path.parent / spec.actuation.function.partition(':')[0]).resolve()})")
-        return synergy
-    if coupling is not None and coupling.synergy is not None:
-        sources["S"] = f"from {coupling.source}"
-        return coupling.synergy
-    sources["S"] = "identity (default)"
-    return SynergyMap.constant(np.eye(nq))
-
-
-def _load_function(spec, nq: int) -> SynergyMap:
-    file, _, name = spec.actuation.function.partition(":")
-    key = f"{spec.path}: synergy.function {spec.actuation.function!r}"
-    module = import_user_code(spec, file, key)
-    function = getattr(module, name, None)
-    if not callable(function):
-        found = [n for n in dir(module) if callable(getattr(module, n)) and not n.startswith("_")]
-        raise SpecError(f"{key}: {Path(module.__file__).name} has no function {name!r}; it has {', '.join(found) or 'none'}")
-
-    def guarded(dsigma):
-        return call_user_code(key, function, dsigma)
-
-    probe, first_error = None, None
-    for n in range(1, nq + 1):  # the number of synergies: the function's columns at the reference
-        try:
-            probe = np.asarray(guarded(np.zeros(n)), dtype=float)
-        except SpecError as exc:
-            if exc.__cause__ is None:
-                raise  # sys.exit, os._exit, no return in time, endless recursion: not a question of #sigma
-            first_error = first_error or exc
-            continue
-        except (TypeError, ValueError):
-            probe = None
-            continue
-        if probe.ndim in (1, 2) and (probe.reshape(nq, -1).shape[1] if probe.size % nq == 0 else -1) == n:
-            break
-        probe = None
-    if probe is None:
-        if first_error is not None:
-            raise SpecError(f"{first_error} (with dsigma = zeros(1..{nq}))") from None
-        raise SpecError(f"{key}: the function must take dsigma (#sigma,) and return S, (#q, #sigma) with #q = {nq}")
-    try:
-        return SynergyMap(guarded, probe.reshape(nq, -1).shape[1], name=spec.actuation.function)
-    except InputError as exc:
-        raise SpecError(f"{key}: {exc}") from None
 
 
 def _contact_models(spec: GraspSpec, scene: Scene) -> list[str]:
@@ -419,30 +306,3 @@ def _kc(spec, scene, material, sources, notes):
         blocks.append(np.diag(np.where(moments[i], spec.stiffness.kc_torsion if torsion else 0.0, k)))
     sources["Kc"] = "from the MJCF contact solref (-K, -B), calibrated: K / ((1 - d) A) per contact (MuJoCo's normal stiffness)"
     return blocks
-
-
-def _kq(spec, scene, sources):
-    if spec.stiffness.kq is not None:
-        sources["Kq"] = "from the spec"
-        return spec.stiffness.kq
-    m = scene.model
-    values, how, missing = [], set(), []
-    joint_kp = position_kps(m, mujoco.mjtTrn.mjTRN_JOINT)
-    for j in scene.hand_joints:
-        kp = float(joint_kp[j])
-        if kp > 0:
-            values.append(kp)
-            how.add("position-actuator kp")
-        elif m.jnt_stiffness[j] > 0:
-            values.append(float(m.jnt_stiffness[j]))
-            how.add("joint stiffness")
-        else:
-            missing.append(scene.model.joint(j).name or f"joint{j}")
-    if missing:
-        raise SpecError(
-            f"{spec.path}: stiffness.kq is missing and joint(s) {', '.join(missing)} state no stiffness in the MJCF "
-            "(no joint stiffness, no position actuator kp); give stiffness.kq"
-        )
-    sources["Kq"] = "from the MJCF " + " and ".join(sorted(how))
-    return np.asarray(values)
-

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import SceneError
 from .detection import DetectedContact, detect_contacts, moved_bodies
-from .mjcf import compile_mjcf, load_mjspec
+from .mjcf import compile_mjcf, load_mjspec, mjcf_notes
 from .mjcf import mj_name as _name
 from .mjcf import subtree as _subtree
 from .spec import GraspSpec
@@ -101,7 +101,7 @@ def load_scene(spec: GraspSpec, *, progress: Callable[[str], None] | None = None
         m = model if model is not None else compile_mjcf(spec.mjcf)
         obj, obj_tree, other_joints, hand = _structure(spec, m)
         d = mujoco.MjData(m)
-    notes: list[str] = []
+    notes: list[str] = [f"MJCF: {n}" for n in mjcf_notes(spec.mjcf)]
     if qpos is None:
         _reach_reference(spec, m, d, notes, progress)
     else:

@@ -7,6 +7,9 @@ field is validated with a message that names it and its valid values. The format
     object = "object"            # the grasped body
     planar = false               # planar (XY) problem: u, w = (x, y, alpha)
     hand_joints = ["j1", ...]    # default: every joint not on the object, in model order
+    leave_out = ["tendon_limit:T1"]  # what MuJoCo applies to the hand that the model may leave
+                                 # out (graspkit.scene.hand_check); default: nothing, and what
+                                 # the model does not hold is an error that names it
 
     [reference]                  # the reference configuration
     source = "qpos0"             # "qpos0" | "keyframe" | "settle"
@@ -33,7 +36,8 @@ field is validated with a message that names it and its valid values. The format
     kc = 1000.0                  # default: MuJoCo's normal stiffness from the contact's solref
                                  # (-K, -B): K / ((1 - d) A), d its impedance, A its efc_diagA
     kc_torsion = 0.1             # moment components, when kc comes from solref
-    kq = 10.0                    # default: position-actuator kp, else joint stiffness
+    kq = 10.0                    # default: position-actuator kp, else joint stiffness;
+                                 # "mujoco": -d tau/dq of every force MuJoCo applies to the hand
     ks = 10.0                    # synergy stiffness K_sigma (default: the kp of the position
                                  # actuators on the master joints of MJCF joint couplings)
     kt = 100.0                   # tendon series stiffness (default: tendon actuators' kp)
@@ -114,6 +118,9 @@ CONTACT_MECHANICS = ("material", "rolling")
 EXTRACTION_METHODS = ("analytic", "differences")
 WRENCH_FRAMES = ("world", "object")
 
+
+#: stiffness.kq = "mujoco": the hand's stiffness from MuJoCo's own forces (graspkit.scene.hand_forces)
+MUJOCO = "mujoco"
 
 MIN_SETTLE = 0.1  # seconds of simulated time a settled reference needs at least
 
@@ -202,6 +209,8 @@ class GraspSpec:
     object: str
     planar: bool = False
     hand_joints: tuple[str, ...] | None = None
+    #: what MuJoCo applies to the hand that the model may leave out, by key ("tendon_limit:T1", ...)
+    leave_out: tuple[str, ...] = ()
     reference: ReferenceSpec = ReferenceSpec()
     contacts: ContactSpec = ContactSpec()
     preload: PreloadSpec = PreloadSpec()
@@ -230,7 +239,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     path = Path(path)
     sections = ("reference", "contacts", "preload", "stiffness", "actuation", "synergy", "tendon", "inputs", "conventions",
                 "extraction")
-    top = Table(path, "", doc, ("mjcf", "object", "planar", "hand_joints", *sections))
+    top = Table(path, "", doc, ("mjcf", "object", "planar", "hand_joints", "leave_out", *sections))
     mjcf = Path(top.string("mjcf", required=True))
     mjcf = mjcf if mjcf.is_absolute() else (path.parent / mjcf)
     planar = top.boolean("planar", False)
@@ -295,12 +304,16 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     preload = PreloadSpec(psource, values)
 
     t = Table(path, "stiffness", doc.get("stiffness", {}), ("kc", "kc_torsion", "kq", "ks", "kt", "ke"))
+    kq = t.get("kq")
+    if isinstance(kq, str) and kq != MUJOCO:
+        raise SpecError(f"{t.name('kq')} is {kq!r}; expected a stiffness (a number, a diagonal or a matrix) or "
+                        f"{MUJOCO!r} (the hand's stiffness from MuJoCo's own forces)")
     stiffness = StiffnessSpec(
-        kc=t.array("kc"), kc_torsion=t.number("kc_torsion", None), kq=t.array("kq"), ks=t.array("ks"),
-        kt=t.array("kt"), ke=t.array("ke"),
+        kc=t.array("kc"), kc_torsion=t.number("kc_torsion", None), kq=kq if kq == MUJOCO else t.array("kq"),
+        ks=t.array("ks"), kt=t.array("kt"), ke=t.array("ke"),
     )
     for key in ("kc", "kc_torsion", "kq", "ks", "kt", "ke"):
-        if getattr(stiffness, key) is not None:
+        if getattr(stiffness, key) is not None and not (key == "kq" and kq == MUJOCO):
             in_scale(t, key, np.asarray(getattr(stiffness, key), dtype=float), "in SI units")
 
     t = Table(path, "actuation", doc.get("actuation", {}), ("parts",))
@@ -382,6 +395,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         object=top.string("object", required=True),
         planar=planar,
         hand_joints=top.strings("hand_joints"),
+        leave_out=top.strings("leave_out") or (),
         reference=reference,
         contacts=contacts,
         preload=preload,

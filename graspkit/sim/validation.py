@@ -37,6 +37,7 @@ from ..algebra.decomposition import decompose
 from ..algebra.fgm import assemble_fgm
 from ..errors import GraspkitError, InputError
 from ..scene.grasp import Grasp
+from ..scene.hand_check import THRESHOLD as HAND_THRESHOLD
 
 __all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
            "validated_variables", "input_cases", "MODES", "make_replay",
@@ -114,6 +115,9 @@ class Validation:
     notes: tuple[str, ...] = ()
     #: max |J^T fc0, G fc0|: the scale of the reference residual
     preload_scale: float = 0.0
+    #: the spec's model of the hand against MuJoCo's forces (graspkit.scene.hand_check): every mode
+    #: here replays graspkit's model of the hand, so its agreement says nothing of MuJoCo's hand
+    hand: object = None
 
     def to_dict(self) -> dict:
         return {
@@ -121,6 +125,7 @@ class Validation:
             "reference_residual": self.reference_residual,
             "preload_scale": self.preload_scale,
             "notes": list(self.notes),
+            **({"hand_check": self.hand.to_dict()} if self.hand is not None else {}),
             "cases": [c.to_dict() for c in self.cases],
             "disagreements": self.disagreements(),
             "unconfirmed": self.unconfirmed(),
@@ -169,6 +174,8 @@ class Validation:
                  + (f" ({self.reference_residual / self.preload_scale:.1e} of the preload's generalized forces)"
                     if self.preload_scale > 0 else "")]
         lines += [f"note: {n}" for n in self.notes]
+        if self.hand is not None:
+            lines += [line for line in self.hand.lines() if not line.startswith("  note:")]
         replayed = "solved" if self.mode == "statics" else "simulated"
         for c in self.cases:
             lines.append(f"{c.label}: amplitudes {', '.join(f'{a:g}' for a in c.amplitudes)}"
@@ -218,7 +225,12 @@ class Validation:
         else:
             lines.append("verdict: the prediction agrees with the replay (no variable converges with order < "
                          f"{WRONG_ORDER:g} at errors above {WRONG_ERROR:g}, none is unresolved above it)")
+        if self.hand is not None and not self.hand.agrees:
+            lines[-1] += (f"; the replay's hand is graspkit's model of it, which is not the hand MuJoCo simulates (max "
+                          f"relative difference {self.hand.difference:.2g}, above {HAND_THRESHOLD:g}): this "
+                          "validation cannot speak for MuJoCo's hand")
         return "\n".join(lines)
+
 
 
 def input_scales(grasp: Grasp) -> np.ndarray:
@@ -328,6 +340,7 @@ def validate(
     cf = canonical_form(assemble_fgm(grasp.model))
     ref = grasp.model.actuation.reference
     variables = validated_variables(cf)
+    hand = grasp.hand_check() if grasp.scene is not None and grasp.spec is not None else None  # before any replay
     if replay is None:
         replay = make_replay(grasp, mode)
     if precision is None:
@@ -397,8 +410,10 @@ def validate(
                             tuple(sims), tuple(preds), label, ref, difference, tuple(undetermined), shares,
                             tuple(creeps) if any(creeps) else ()))
     notes = tuple(getattr(replay, "notes", ())) + extra_notes
+    if getattr(grasp, "left_out", ()):
+        notes += ("left out of the model (MuJoCo applies them to the hand): " + ", ".join(e.key for e in grasp.left_out),)
     scale = float(np.max(np.abs(np.concatenate([grasp.model.J.T @ grasp.fc, grasp.model.G @ grasp.fc]))))
-    return Validation(mode, tuple(results), replay.reference_residual(), notes, scale)
+    return Validation(mode, tuple(results), replay.reference_residual(), notes, scale, hand)
 
 
 def rolling_canonical(grasp: Grasp):
