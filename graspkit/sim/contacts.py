@@ -45,11 +45,12 @@ from ..scene.detection import pair_wrenches
 from ..scene.grasp import Grasp
 from ..scene.rolling import nearest_contacts, rotations_between
 from .modes import ConstrainedModes, tangent_stiffness
+from .baseline import DRIFT, Baselines
 from .pairs import contact_pairs_model
-from .settle import Replay, deviations
+from .settle import Replay
 from .springs import SpringReplay
 from .sticking import Determinate, sticking_system
-from .track import CREEP_SPAN, Track
+from .track import Track
 
 __all__ = ["ContactReplay", "LIMITATIONS"]
 
@@ -67,12 +68,6 @@ LIMITATIONS_ROLLING = (
 #: mode) that the velocity test took for settled at 1e-6 (5e-5 of the pinch synergy's du unfinished
 #: there); at 1e-8 some runs do not settle within the window
 PERIODS, SETTLE_TOLERANCE, NOSLIP_ITERATIONS = 10.0, 1e-7, 20
-RESOLUTION = ("replay resolution: runs are compared with the baseline at their own time; MuJoCo's regularized "
-              "friction creeps, and errors below 2 x the creep a run's input adds by its end (each case's 'creep' line) "
-              "stay out of the order fit; the reference's own motion over the window, doubled (the bound for a run "
-              "that reports no creep): ")
-#: a run settles once it moves no more than this many times the baseline run after its window
-DRIFT = 2.0
 #: a run has settled into a steady creep once the velocity it adds changes by less than the
 #: settle tolerance over both of these spans [1 / omega_min] (incommensurate: no mode's period fits both)
 STEADY = (1.0, 0.618)
@@ -84,7 +79,7 @@ STEADY_EVERY = 16  # steps between those checks (each costs four velocity look-u
 STEP_FRACTION, FINE_STEP_FRACTION = 0.03, 0.01
 
 
-class ContactReplay(SpringReplay):
+class ContactReplay(Baselines, SpringReplay):
     """Contacts-mode replay (see the module doc). ``impedance`` is d, ``friction`` the sliding
     friction coefficient of every pair, ``noslip`` MuJoCo's noslip iterations; a run settles by
     spring mode's criterion (``tolerance`` of the input's displacement scale, or the baseline's
@@ -105,16 +100,14 @@ class ContactReplay(SpringReplay):
         super().__init__(grasp, tolerance=tolerance, **kwargs)
         self.periods = float(periods)
         self.window = periods * 2 * np.pi / self.omega_min
-        self._baselines: dict[float, Replay] = {}  # the runs without input, by time step
-        self._tracks: dict[float, Track] = {}  # their MuJoCo states at every step
-        self.resolution: dict = {}  # variable -> 2 x what the first baseline moves by itself over the window
+        self._init_baselines()
         self._track: Track | None = None  # the running one's
-        self.drift = 0.0  # the baseline's own motion after its window: no run can settle below it
         # the rolling model: what sticking determines is compared, the rest reported beside
         self.determinate = Determinate(A, normals, grasp.model.J.shape[1]) if self.rolling else None
         self.retried = 0  # replays run again at the fine step
         self._pairs, self._normals_ref = _pairs(grasp, self.contacts)
         self.notes.extend(_notes(grasp, self.rolling, self.determinate))
+        self._object_bodies = object_bodies(self.model, grasp)
 
     def settings(self) -> str:
         return _settings(self)
@@ -153,40 +146,6 @@ class ContactReplay(SpringReplay):
                               f"{FINE_STEP_FRACTION / self.omega_max:.3g} s (against a baseline at that step)")
         self.retried += 1
         return result
-
-    def _difference(self, dw, dref, out: Replay, track: Track) -> Replay:
-        """The run's outputs less the baseline's at the same time, and the creep the input adds:
-        how fast that difference still changes at the run's end (over CREEP_SPAN of it), times its time."""
-        zero = np.zeros_like(dw), np.zeros_like(dref)
-        base, t = self._tracks[self.timestep], out.settle.time
-        same_time = self._outputs_at(base, t, *zero)
-        outputs = {k: v - same_time[k] for k, v in out.outputs.items()}
-        earlier = (1.0 - CREEP_SPAN) * t
-        run, ref = self._outputs_at(track, earlier, dw, dref), self._outputs_at(base, earlier, *zero)
-        creep = {k: (outputs[k] - (run[k] - ref[k])) / CREEP_SPAN for k in outputs}
-        return Replay(outputs, out.settle, creep)
-
-    def _outputs_at(self, track: Track, t: float, dw, dref) -> dict:
-        """A tracked run's outputs at time ``t``, evaluated as a run's final state is."""
-        track.restore(t, self.timestep)
-        return deviations(self.final_state(dw, dref, {}), self.fc0, self.q_ref)
-
-    def _baseline_at(self, step: float, progress) -> Replay:
-        """The run without input at time step ``step`` (once per step), with its track. The first
-        one, at the coarse step, sets the settle floor and the replay's resolution."""
-        if step in self._baselines:
-            return self._baselines[step]
-        base, self._tracks[step] = self._window_run(None, None, progress, None, None)
-        self._baselines[step] = base
-        if len(self._baselines) == 1:
-            b = base.settle
-            self.drift = DRIFT * max(b.velocity_displacement, b.residual_displacement)
-            drifted = base.outputs
-            if self.determinate is not None and not self.determinate.trivial:
-                drifted = self.determinate(drifted)  # what a validation compares
-            self.resolution = {k: DRIFT * float(np.linalg.norm(v)) for k, v in drifted.items()}
-            self.notes.append(RESOLUTION + ", ".join(f"d{k} {v:.1e}" for k, v in self.resolution.items()))
-        return base
 
     def displacement_scale(self, dw, dref) -> float:
         """The input's displacement scale, or the baseline's drift over the tolerance where that is
@@ -239,6 +198,20 @@ class ContactReplay(SpringReplay):
 
     def begin(self) -> None:
         self.reference_residual()  # at rest at the reference, with MuJoCo's contact forces there (the first residual)
+
+    def advance(self, r: np.ndarray, v: np.ndarray, steps: int) -> float:
+        """Spring mode's step; a run whose object no longer touches anything stops (MuJoCo let go of it)."""
+        t = super().advance(r, v, steps)
+        if steps % 64 == 0 and not self._holds_object():
+            raise SimulationError(f"the object left the hand at t = {t:.3g} s (no contact of it is left): MuJoCo does "
+                                  "not hold the grasp under this input (a smaller amplitude may stay in the linear regime)")
+        return t
+
+    def _holds_object(self) -> bool:
+        d = self.data
+        if d.ncon == 0:
+            return False
+        return bool(self._object_bodies[self.model.geom_bodyid[d.contact.geom[: d.ncon]]].any())
 
     def _window_run(self, dw, dref, progress, on_frame, frame_every) -> tuple[Replay, Track]:
         """A run within the window, and its track."""
@@ -334,3 +307,12 @@ def mujoco_frames(d: mujoco.MjData, pairs, normal_ref: np.ndarray, Rc: np.ndarra
     Rc[found] = rotations_between(a, n[found]) @ Rc[found]
     p_o[found] = d.contact.pos[k[found]]
     return Rc, p_o
+
+
+def object_bodies(m: mujoco.MjModel, grasp: Grasp) -> np.ndarray:
+    """Mask (nbody,) of the object's bodies (its body's subtree)."""
+    from ..scene.mjcf import subtree
+
+    out = np.zeros(m.nbody, dtype=bool)
+    out[list(subtree(m, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, grasp.spec.object)))] = True
+    return out

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..scene.grasp import Grasp
+from ..scene.mjcf import subtree
 
 __all__ = ["contact_pairs_model", "CONDIM", "IMPRATIO", "NOSLIP_TOLERANCE", "SOLVER_TOLERANCE"]
 
@@ -25,20 +26,24 @@ IMPRATIO = 1e7
 CONDIM = {"hard_finger": 3, "soft_finger": 4, "complete": 6, "planar_hard_finger": 3, "planar_soft_finger": 4}
 
 
-def contact_pairs_model(grasp: Grasp, *, impedance: float, friction: float,
-                        noslip: int) -> tuple[mujoco.MjModel, dict, list[str]]:
+def contact_pairs_model(grasp: Grasp, *, impedance: float, friction: float, noslip: int,
+                        keep_hand: bool = False) -> tuple[mujoco.MjModel, dict, list[str]]:
     """(model, pairs, notes): the scene's model with the grasp's geom pairs as calibrated contact
-    pairs and every other collision off; ``pairs`` maps (hand geom, object geom) to the compiled
-    pair's index. ``impedance`` is solimp's d, ``friction`` every pair's sliding coefficient,
-    ``noslip`` the least noslip iterations."""
+    pairs and every other collision off (with ``keep_hand``, only every other collision of the
+    object: the hand's own, between its links and with the world, stay as the MJCF has them);
+    ``pairs`` maps (hand geom, object geom) to the compiled pair's index. ``impedance`` is
+    solimp's d, ``friction`` every pair's sliding coefficient, ``noslip`` the least noslip iterations."""
     scene = grasp.scene
     if scene.mjspec is None:
         raise SimulationError("contacts mode needs the scene's MjSpec (load the grasp with graspkit.scene.grasp.load_grasp)")
     spec = scene.mjspec.copy()
-    for geom in spec.geoms:
-        geom.contype, geom.conaffinity = 0, 0
-    for pair in list(spec.pairs):  # the MJCF's own pairs (e.g. hand/hand): the model has none of them
-        spec.delete(pair)
+    if keep_hand:
+        _exclude_object(spec, scene)
+    else:
+        for geom in spec.geoms:
+            geom.contype, geom.conaffinity = 0, 0
+        for pair in list(spec.pairs):  # the MJCF's own pairs (e.g. hand/hand): the model has none of them
+            spec.delete(pair)
     pairs = {}
     for i, (c, info) in enumerate(zip(scene.contacts, grasp.contacts)):
         key = (c.hand_geom, c.object_geom)
@@ -68,6 +73,28 @@ def contact_pairs_model(grasp: Grasp, *, impedance: float, friction: float,
     return m, found, notes
 
 
+def _exclude_object(spec, scene) -> None:
+    """Every collision of the object's bodies off (its explicit pairs deleted, its body pairs with
+    every other body excluded) and their gravity compensated (the external wrench stands for every
+    load on the object), the rest of the MJCF's as it is."""
+    m = scene.model
+    root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, scene.spec.object)
+    tree = subtree(m, root)
+    names = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in tree}
+    object_geoms = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(m.ngeom) if m.geom_bodyid[g] in tree}
+    for pair in list(spec.pairs):
+        if pair.geomname1 in object_geoms or pair.geomname2 in object_geoms:
+            spec.delete(pair)
+    others = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or ("world" if b == 0 else None)
+              for b in range(m.nbody) if b not in tree]
+    if None in others or None in names:
+        raise SimulationError("mujoco mode excludes the object's collisions by body name: name every body of the scene")
+    for a in sorted(names):
+        spec.body(a).gravcomp = 1.0
+        for b in others:
+            spec.add_exclude(bodyname1=a, bodyname2=b)
+
+
 def _normal(grasp: Grasp, i: int) -> tuple[float, float]:
     """(k_n, fc0_n): the normal stiffness and normal preload of contact i."""
     mc, info = grasp.material[i], grasp.contacts[i]
@@ -86,7 +113,10 @@ def _calibrate(m: mujoco.MjModel, grasp: Grasp, pairs: dict, impedance: float) -
     scene = grasp.scene
     d = mujoco.MjData(m)
     d.qpos[:] = scene.qpos_ref
-    m.pair_margin[:] = 1e-3 * float(m.stat.extent)  # detect the touching pairs for A
+    # detect the touching pairs for A (a scene may place its contacts at a distance: geom margins)
+    reach = max([1e-3 * float(m.stat.extent)] + [2.0 * abs(float(c.distance)) for c in scene.contacts])
+    for p in pairs.values():
+        m.pair_margin[p] = reach
     mujoco.mj_forward(m, d)
     done = set()
     for i, c in enumerate(scene.contacts):

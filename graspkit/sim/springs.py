@@ -65,12 +65,7 @@ class SpringReplay:
         self.grasp, self.notes = grasp, []
         scene, gm = grasp.scene, grasp.model
         m = self._build_model(grasp)
-        m.opt.gravity[:] = 0.0
-        for bit in _DISABLED:
-            m.opt.disableflags |= int(getattr(mujoco.mjtDisableBit, bit))
-        m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-        m.jnt_stiffness[:] = 0.0
-        m.dof_damping[:] = 0.0
+        self._strip(m)
         self.model, self.data = m, mujoco.MjData(m)
         self.hand_dofs, self.object_dofs = scene.hand_dofs, scene.object_dofs
         self.dofs = np.concatenate([self.hand_dofs, self.object_dofs])
@@ -98,6 +93,10 @@ class SpringReplay:
         m = copy.deepcopy(grasp.scene.model)
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         return m
+
+    def _strip(self, m: mujoco.MjModel) -> None:
+        """Spring mode simulates the paper's model alone: MuJoCo's own forces off (the module doc)."""
+        strip_mujoco_forces(m)
 
     def _mass(self) -> np.ndarray:
         m, d = self.model, self.data
@@ -247,3 +246,14 @@ class SpringReplay:
         frame = None if on_frame is None else (lambda t, state: on_frame(t, self, state))
         state, how = settle(self, dw, dref, progress=progress, on_frame=frame, frame_every=frame_every)
         return Replay(deviations(state, self.fc0, self.q_ref), how)
+
+
+def strip_mujoco_forces(m: mujoco.MjModel) -> None:
+    """Gravity, actuators, limits, equalities, dry friction and joint springs and dampers off;
+    the Euler integrator (graspkit's modal damping is explicit)."""
+    m.opt.gravity[:] = 0.0
+    for bit in _DISABLED:
+        m.opt.disableflags |= int(getattr(mujoco.mjtDisableBit, bit))
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    m.jnt_stiffness[:] = 0.0
+    m.dof_damping[:] = 0.0
