@@ -5,7 +5,7 @@
                           [--rtol R] [--exact] [--method lu|gerome-b] [--matrices]
     graspkit extract SPEC.toml -o FILE.npz [--force]
     graspkit validate SPEC.toml [--dref ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
-                                [--mode statics|springs|contacts] [--rrd FILE] [--force] [--json]
+                                [--mode statics|springs|contacts|mujoco] [--workers N] [--rrd F] [--json]
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
     graspkit steer SPEC.toml (--target-u ..|--target-margin M|--target-fc ..|--load K|--target-w ..)
                              [--steps N] [--budget S] [--json] [--rrd FILE] [--png FILE] [--force]
@@ -117,10 +117,13 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--amplitudes", type=_vector, metavar="a1,a2,..", help="amplitudes (default 0.01,0.003,0.001)")
     v.add_argument("--budget", type=float, default=300.0, metavar="SECONDS",
                    help="wall-clock limit of one replay (default 300)")
-    v.add_argument("--mode", choices=("statics", "springs", "contacts"), default=None,
+    v.add_argument("--mode", choices=("statics", "springs", "contacts", "mujoco"), default=None,
                    help="statics: the exact equilibria of graspkit's contact springs by Newton's method (default; "
                         "milliseconds a replay); springs: the same model simulated to rest; contacts: MuJoCo's own "
-                        "contacts (the default for a rolling-contact spec)")
+                        "contacts (the default for a rolling-contact spec); mujoco: MuJoCo's contacts and the hand as "
+                        "MuJoCo simulates the MJCF (its actuators, springs, equalities, limits, gravity)")
+    v.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes the simulations' replays run on (default: every core; 1: one after the other)")
     v.add_argument("--rrd", metavar="FILE", help="write a Rerun recording of the replays")
     v.add_argument("--force", action="store_true", help="overwrite the recording if it exists")
     v.add_argument("--json", action="store_true", help="print a JSON document instead of the report")
@@ -290,6 +293,7 @@ def cmd_extract(args) -> int:
 
 def cmd_validate(args) -> int:
     from .scene.grasp import load_grasp
+    from .sim.parallel import check_workers
     from .sim.validation import DEFAULT_AMPLITUDES, default_mode, input_cases, make_replay, subspace_cases, validate
 
     _refuse_existing(args.rrd, args.force)
@@ -308,6 +312,7 @@ def cmd_validate(args) -> int:
                          "expected 0 < a <= 1 (small, e.g. 0.01,0.003,0.001: the linearization's regime)")
     if not args.budget > 0:
         raise InputError(f"--budget must be positive seconds, got {args.budget}")
+    check_workers(args.workers)
     mode = args.mode or default_mode(grasp)
     replay = make_replay(grasp, mode)
     replay.budget = args.budget
@@ -321,7 +326,7 @@ def cmd_validate(args) -> int:
         hooks = dict(on_case=logging.start_case, on_frame=logging.frame, frame_every=logging.frame_every)
     try:
         result = validate(grasp, mode=mode, cases=cases, amplitudes=amplitudes, progress=_progress, replay=replay,
-                          **hooks)
+                          workers=args.workers, **hooks)
         if recorder is not None:
             logging.finish(result)
     except BaseException:  # a failure or Ctrl-C leaves no partial recording behind
@@ -333,7 +338,8 @@ def cmd_validate(args) -> int:
         _progress(f"wrote {args.rrd}")
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.report())
     if not result.all_settled:
-        _progress("error: some replays did not settle (see 'settled' above)")
+        _progress(f"error: {len(result.failed)} replay(s) did not finish (see above); the first: {result.failed[0]}"
+                  if result.failed else "error: some replays did not settle (see 'settled' above)")
         return 1
     for what, found in (("the prediction disagrees with the replay", result.disagreements()),
                         ("the replay cannot confirm the prediction", result.unconfirmed())):

@@ -149,6 +149,7 @@ CLI_CASES = [
     (["analyze", MODELS], "is a folder; expected a grasp spec (.toml) or a matrix file"),
     (["validate", SEED, "--amplitudes", "1e300"], "expected 0 < a <= 1"),
     (["validate", SEED, "--mode", "springs", "--budget", "0.001"], "ran out of its wall-clock budget of 0.001 s"),
+    (["validate", SEED, "--workers", "0"], "--workers 0: expected a whole number from 1 to"),
     (["analyze", MODELS / "seed_power_grasp_synergy.toml", "--dq-r", "0,0,0,0,0,0,0,0"], "dq_r cannot be an input"),
     (["batch", SEED, "-o", "{tmp}/r.parquet", "--engine", "ray", "--address", "127.0.0.1:1"], "nothing answers there"),
 ]

@@ -199,3 +199,29 @@ def test_the_default_replay_is_statics(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["mode"] == "statics" and all(doc["cases"][0]["settled"])
     assert doc["cases"][0]["order"]["fc"] >= 1.9
+
+
+def test_a_replay_that_does_not_finish_is_listed_and_the_others_still_count(synergy_grasp):
+    """One replay of three fails (here: made to); its case is fitted on the two others, the report
+    lists it, and the validation is not all settled. When every replay fails it is an error."""
+    from graspkit.sim.statics import StaticReplay
+
+    class FailsAtTheLargest(StaticReplay):
+        def run(self, *, dw=None, dref=None, **kwargs):
+            if np.max(np.abs(dref)) > 5e-3:
+                raise SimulationError("the object left the hand at t = 0.3 s (made up)")
+            return super().run(dw=dw, dref=dref, **kwargs)
+
+    v = validate(synergy_grasp, mode="statics", replay=FailsAtTheLargest(synergy_grasp), amplitudes=(1e-2, 3e-3, 1e-3))
+    assert v.failed == ("dsigma_r[0] at amplitude 0.01: the object left the hand at t = 0.3 s (made up)",)
+    case = next(c for c in v.cases if c.label == "dsigma_r[0]")
+    assert case.amplitudes == (3e-3, 1e-3) and case.order["q"] is not None and case.order["q"] > 1.9
+    assert not v.all_settled and not v.disagreements()
+    report = v.report()
+    assert "did not finish: dsigma_r[0] at amplitude 0.01: the object left the hand" in report
+    assert "1 replay(s) did not finish (listed above)" in report.splitlines()[-1]
+    assert v.to_dict()["failed"] == list(v.failed)
+    cases = [c for c in v.cases if c.label == "dsigma_r[0]"]
+    only = [(c.label, c.dw, c.dref) for c in cases]
+    with pytest.raises(SimulationError, match="no replay finished"):
+        validate(synergy_grasp, mode="statics", replay=FailsAtTheLargest(synergy_grasp), cases=only, amplitudes=(1e-2,))

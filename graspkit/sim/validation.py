@@ -16,8 +16,8 @@ mode, below :data:`CREEP` times the creep the run's input adds by its end
 (:mod:`graspkit.sim.track`; the reference's own motion over the window, the replay's
 ``resolution``, for a run without one), are the replay's resolution and stay out of the order fit; a
 variable whose errors are all below it gets order None ("linear to the replay's precision").
-The verdict: the prediction disagrees where an order below :data:`WRONG_ORDER` comes with a
-relative error above :data:`WRONG_ERROR`; the replay cannot confirm it where such an error has
+The verdict: the prediction disagrees where an order below :data:`~graspkit.sim.verdict.WRONG_ORDER` comes with a
+relative error above :data:`~graspkit.sim.verdict.WRONG_ERROR`; the replay cannot confirm it where such an error has
 no order (all within the resolution, e.g. a creep as large as the error); otherwise it agrees.
 
 Amplitude units: the reference input in its own units (dsigma_r: the synergy's [rad]); dw in units of the grasp's force
@@ -28,16 +28,15 @@ for moments.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..algebra.canonical import canonical_form
 from ..algebra.decomposition import decompose
 from ..algebra.fgm import assemble_fgm
-from ..errors import GraspkitError, InputError
+from ..errors import GraspkitError, InputError, SimulationError
 from ..scene.grasp import Grasp
-from ..scene.hand_check import THRESHOLD as HAND_THRESHOLD
+from .verdict import Case, Validation
 
 __all__ = ["VARIABLES", "DEFAULT_AMPLITUDES", "Case", "Validation", "unit_cases", "subspace_cases", "validate",
            "validated_variables", "input_cases", "MODES", "make_replay",
@@ -49,188 +48,13 @@ ACTUATION_OUTPUTS = ("sigma", "eta", "q_r")
 DEFAULT_AMPLITUDES = (1e-2, 3e-3, 1e-3)
 #: a prediction below this fraction of the variable's reach (see the module doc) is negligible
 NEGLIGIBLE = 1e-6
-#: a first-order prediction below this share of the variable's reach is nearly zero: its relative
-#: error measures the second order (the report says so)
-SMALL_SHARE = 1e-3
 #: relative errors below this are the replay's resolution (see the module doc)
 PRECISION = 1e-6
 #: contacts mode: errors below this many times the creep a run's input adds (the replay's
 #: resolution where a run reports none) are not resolved
 CREEP = 2.0
-#: the verdict "wrong" (Validation.disagreements): order below this and relative error above that
-WRONG_ORDER, WRONG_ERROR = 1.5, 1e-3
 #: how a prediction is replayed: spring-mode simulation, MuJoCo's contacts, or exact statics
-MODES = ("springs", "contacts", "statics")
-
-
-@dataclass(frozen=True)
-class Case:
-    """One validated input direction at several amplitudes."""
-
-    dw: np.ndarray
-    dref: np.ndarray  # the actuation's reference input (dsigma_r for the soft synergy)
-    amplitudes: tuple[float, ...]
-    relative_error: dict  # variable -> [per amplitude] or None (negligible prediction)
-    order: dict  # variable -> float or None (unresolved: linear to the replay's precision)
-    settled: tuple[bool, ...]
-    residual: tuple[float, ...]
-    absolute_error: dict = field(default_factory=dict)  # variable -> [||sim - pred|| per amplitude]
-    sim: tuple[dict, ...] = field(repr=False, default=())
-    pred: tuple[dict, ...] = field(repr=False, default=())
-    label: str = ""
-    reference: str = "sigma_r"
-    #: contacts mode on the material-point model: variable -> ||pred - pred_rolling|| / ||pred|| (the
-    #: relative error the replay would show if MuJoCo followed the rolling model exactly)
-    model_difference: dict = field(default_factory=dict)
-    #: contacts mode on the rolling model: per amplitude, variable -> (||pred||, ||sim||) of the part
-    #: sticking leaves undetermined (not compared; :mod:`graspkit.sim.sticking`)
-    undetermined: tuple = ()
-    #: variable -> ||pred|| / (amplitude x reach): how far the first order is from vanishing
-    share: dict = field(default_factory=dict)
-    #: contacts mode: per amplitude, variable -> the creep the input adds by the run's end
-    #: (:mod:`graspkit.sim.track`)
-    creep: tuple = ()
-
-    def to_dict(self) -> dict:
-        return {
-            "label": self.label,
-            "input": {"dw": self.dw.tolist(), "d" + self.reference: self.dref.tolist()},
-            "amplitudes": list(self.amplitudes),
-            "relative_error": self.relative_error,
-            "absolute_error": self.absolute_error,
-            "order": self.order,
-            "settled": list(self.settled),
-            "residual": list(self.residual),
-            **({"model_difference": self.model_difference} if self.model_difference else {}),
-            **({"undetermined": [{v: list(p) for v, p in u.items()} for u in self.undetermined]} if self.undetermined else {}),
-            **({"creep": list(self.creep)} if self.creep else {}),
-        }
-
-
-@dataclass(frozen=True)
-class Validation:
-    mode: str
-    cases: tuple[Case, ...]
-    reference_residual: float
-    notes: tuple[str, ...] = ()
-    #: max |J^T fc0, G fc0|: the scale of the reference residual
-    preload_scale: float = 0.0
-    #: the spec's model of the hand against MuJoCo's forces (graspkit.scene.hand_check): every mode
-    #: here replays graspkit's model of the hand, so its agreement says nothing of MuJoCo's hand
-    hand: object = None
-
-    def to_dict(self) -> dict:
-        return {
-            "mode": self.mode,
-            "reference_residual": self.reference_residual,
-            "preload_scale": self.preload_scale,
-            "notes": list(self.notes),
-            **({"hand_check": self.hand.to_dict()} if self.hand is not None else {}),
-            "cases": [c.to_dict() for c in self.cases],
-            "disagreements": self.disagreements(),
-            "unconfirmed": self.unconfirmed(),
-        }
-
-    @property
-    def all_settled(self) -> bool:
-        return all(all(c.settled) for c in self.cases)
-
-    def disagreements(self) -> list[str]:
-        """The verdict "the prediction is wrong": every variable whose relative error is above
-        :data:`WRONG_ERROR` at the smallest amplitude with a fitted order below :data:`WRONG_ORDER`
-        (a correct linearization converges with order 2), as "case dvar: ..." lines."""
-        out = []
-        for c in self.cases:
-            for v, order in c.order.items():
-                errs = c.relative_error.get(v)
-                if errs is not None and order is not None and order < WRONG_ORDER and errs[-1] > WRONG_ERROR:
-                    out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, "
-                               f"order {order:.2f}")
-        return out
-
-    def unconfirmed(self) -> list[str]:
-        """What the replay cannot confirm: every variable whose relative error at the smallest
-        amplitude is above :data:`WRONG_ERROR` while every error is within the replay's resolution
-        (in contacts mode, the creep its input adds), so that no order is fitted; a first order
-        below :data:`SMALL_SHARE` of its reach is left out (its relative error measures the
-        second order). As "case dvar: ..." lines."""
-        out = []
-        for c in self.cases:
-            for v, order in c.order.items():
-                errs = c.relative_error.get(v)
-                if (errs is not None and order is None and len(c.amplitudes) > 1 and errs[-1] > WRONG_ERROR
-                        and c.share.get(v, 1.0) >= SMALL_SHARE):
-                    out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, "
-                               "within the replay's resolution")
-        return out
-
-    def worst_order(self) -> float | None:
-        orders = [o for c in self.cases for o in c.order.values() if o is not None]
-        return min(orders) if orders else None
-
-    def report(self) -> str:
-        how = "statics (Newton on the equilibrium manifold)" if self.mode == "statics" else f"simulation ({self.mode} mode)"
-        lines = [f"validation by {how}, reference residual {self.reference_residual:.1e}"
-                 + (f" ({self.reference_residual / self.preload_scale:.1e} of the preload's generalized forces)"
-                    if self.preload_scale > 0 else "")]
-        lines += [f"note: {n}" for n in self.notes]
-        if self.hand is not None:
-            lines += [line for line in self.hand.lines() if not line.startswith("  note:")]
-        replayed = "solved" if self.mode == "statics" else "simulated"
-        for c in self.cases:
-            lines.append(f"{c.label}: amplitudes {', '.join(f'{a:g}' for a in c.amplitudes)}"
-                         + ("" if all(c.settled) else "  NOT SETTLED"))
-            for v in c.order:
-                err, order = c.relative_error[v], c.order[v]
-                if err is None:
-                    absolute = ", ".join(f"{e:.2e}" for e in c.absolute_error[v])
-                    lines.append(f"  d{v:6s} prediction negligible; {replayed} {absolute}"
-                                 + (f"   order {order:.2f}" if order is not None else ""))
-                else:
-                    errs = ", ".join(f"{e:.2e}" for e in err)
-                    unresolved = ("(one amplitude: no order can be fitted)" if len(c.amplitudes) < 2
-                                  else "(linear to the replay's precision)")
-                    lines.append(f"  d{v:6s} relative error {errs}   order {order:.2f}" if order is not None
-                                 else f"  d{v:6s} relative error {errs}   {unresolved}")
-                    share = c.share.get(v, 1.0)
-                    if err[-1] > WRONG_ERROR and share < SMALL_SHARE and (order is None or order >= WRONG_ORDER):
-                        lines[-1] += f"   (its first order is {share:.0e} of its reach" + (
-                            ": the second order dominates)" if order is not None else ")")
-                if v in c.model_difference and c.model_difference[v] is not None:
-                    lines[-1] += f"   (rolling model: {c.model_difference[v]:.1e} apart)"
-            if c.undetermined:
-                parts = [f"d{v} {p:.1e} predicted, {s:.1e} {replayed}" for v, (p, s) in c.undetermined[-1].items() if max(p, s) > 0]
-                lines.append(f"  not determined by sticking (not compared, amplitude {c.amplitudes[-1]:g}): " + "; ".join(parts))
-            if c.creep:
-                lines.append(f"  creep the input adds by the run's end (amplitude {c.amplitudes[-1]:g}): "
-                             + ", ".join(f"d{v} {e:.1e}" for v, e in c.creep[-1].items() if v in c.order))
-        pairs = [(d, c.relative_error[v][-1]) for c in self.cases for v, d in c.model_difference.items()
-                 if v != "fc" and d is not None and c.relative_error.get(v) is not None]
-        if pairs:
-            explained = all(abs(e - d) <= 0.1 * d + 10 * WRONG_ERROR for d, e in pairs)
-            lines.append(("model difference: the replay's errors are the models' difference (the linearization is right, spring "
-                          "mode checks it): " if explained else "model difference: ")
-                         + f"the material-point model's displacements and torques differ from the rolling-contact model's "
-                         f"(MuJoCo's contact mechanics: re-detected points, sticking friction) by up to "
-                         f"{max(d for d, _ in pairs):.1e} here, relative (dfc are in different frames); set conventions.contact "
-                         "= 'rolling' to validate that model against MuJoCo")
-        wrong, unconfirmed = self.disagreements(), self.unconfirmed()
-        if wrong:
-            lines.append(f"verdict: the prediction disagrees with the replay ({len(wrong)} variable(s) converge with "
-                         f"order < {WRONG_ORDER:g} at errors above {WRONG_ERROR:g})")
-        elif unconfirmed:
-            lines.append(f"verdict: the replay cannot confirm the prediction ({len(unconfirmed)} variable(s) with errors "
-                         f"above {WRONG_ERROR:g} within its resolution"
-                         + (": the creep their inputs add in MuJoCo" if self.mode == "contacts" else "") + ")")
-        else:
-            lines.append("verdict: the prediction agrees with the replay (no variable converges with order < "
-                         f"{WRONG_ORDER:g} at errors above {WRONG_ERROR:g}, none is unresolved above it)")
-        if self.hand is not None and not self.hand.agrees:
-            lines[-1] += (f"; the replay's hand is graspkit's model of it, which is not the hand MuJoCo simulates (max "
-                          f"relative difference {self.hand.difference:.2g}, above {HAND_THRESHOLD:g}): this "
-                          "validation cannot speak for MuJoCo's hand")
-        return "\n".join(lines)
-
+MODES = ("springs", "contacts", "statics", "mujoco")
 
 
 def input_scales(grasp: Grasp) -> np.ndarray:
@@ -304,6 +128,10 @@ def make_replay(grasp: Grasp, mode: str):
         from .statics import StaticReplay
 
         return StaticReplay(grasp)
+    if mode == "mujoco":
+        from .mujoco_mode import MujocoReplay
+
+        return MujocoReplay(grasp)
     raise InputError(f"mode {mode!r} is unknown; expected one of {', '.join(MODES)}")
 
 
@@ -326,11 +154,14 @@ def validate(
     replay=None,
     precision: float | None = None,
     on_case=None,
+    workers: int | None = None,
 ) -> Validation:
     """Replay ``cases`` (default :func:`unit_cases`) at ``amplitudes`` and compare with eq. (18).
 
     ``mode`` is one of :data:`MODES` (default :func:`default_mode`); ``precision`` defaults to
-    the replay's own (:data:`PRECISION` for the simulations, Newton's resolution for statics)."""
+    the replay's own (:data:`PRECISION` for the simulations, Newton's resolution for statics).
+    Simulations run on ``workers`` processes (default every core; 1: here, one after the other),
+    except when ``on_frame`` or ``on_case`` watch each replay (recordings)."""
     mode = default_mode(grasp) if mode is None else mode
     if mode not in MODES:
         raise InputError(f"mode {mode!r} is unknown; expected one of {', '.join(MODES)}")
@@ -345,28 +176,50 @@ def validate(
         replay = make_replay(grasp, mode)
     if precision is None:
         precision = getattr(replay, "precision", PRECISION)
+    compared = getattr(replay, "compared", None)  # what the replay measures (mujoco mode: not MuJoCo inputs' chain)
+    if compared is not None:
+        variables = tuple(v for v in variables if v in compared)
     cases = list(unit_cases(grasp) if cases is None else cases)
     rolling, extra_notes = None, ()
-    if mode == "contacts" and grasp.spec is not None and grasp.spec.conventions.contact == "material":
+    if mode in ("contacts", "mujoco") and grasp.spec is not None and grasp.spec.conventions.contact == "material":
         rolling, why = rolling_canonical(grasp)
         if rolling is None:
             extra_notes = (f"the rolling-contact model of this grasp cannot be built, so its difference is not shown: {why}",)
     determinate = getattr(replay, "determinate", None)
     if determinate is not None and determinate.trivial:
         determinate = None
-    results = []
+    results, failed = [], []
     total = len(cases) * len(amplitudes)
     done = 0
+    runs = None  # the simulations' replays, run in parallel where nothing watches each one (graspkit.sim.parallel)
+    if mode != "statics" and on_frame is None and on_case is None and workers != 1 and total > 1:
+        from .parallel import run_replays
+
+        flat = [(a * np.asarray(dw, float), a * np.asarray(dsr, float)) for _, dw, dsr in cases for a in amplitudes]
+        runs = iter(run_replays(replay, flat, workers=workers, progress=progress,
+                                labels=[f"{label} at amplitude {a:g}" for label, _, _ in cases for a in amplitudes]))
     for label, dw, dsr in cases:
         dw, dsr = np.asarray(dw, float), np.asarray(dsr, float)
-        sims, preds, settled, residual, undetermined, creeps = [], [], [], [], [], []
+        sims, preds, settled, residual, undetermined, creeps, held = [], [], [], [], [], [], []
         for a in amplitudes:
-            if progress is not None:
+            if progress is not None and runs is None:
                 progress(f"[{done + 1}/{total}] {label} at amplitude {a:g}")
             pred = cf.response({"w": a * dw, ref: a * dsr})
             if on_case is not None:
                 on_case(label, a, a * dw, a * dsr, pred)
-            out = replay.run(dw=a * dw, dref=a * dsr, progress=progress, on_frame=on_frame, frame_every=frame_every)
+            if runs is not None:
+                out = next(runs)
+            else:
+                try:
+                    out = replay.run(dw=a * dw, dref=a * dsr, progress=progress, on_frame=on_frame,
+                                     frame_every=frame_every)
+                except SimulationError as exc:  # the others still count; the report lists it
+                    out = exc
+            done += 1
+            if isinstance(out, SimulationError):
+                failed.append(f"{label} at amplitude {a:g}: {out}")
+                continue
+            held.append(a)
             sim = out.outputs
             creep = out.creep or {}
             if determinate is not None:  # compare what sticking determines; report the rest beside
@@ -380,7 +233,8 @@ def validate(
             preds.append(pred)
             settled.append(out.settle.settled)
             residual.append(out.settle.residual)
-            done += 1
+        if not held:
+            continue
         rel, order, absolute, shares = {}, {}, {}, {}
         unit = np.concatenate([dw, dsr])
         for v in variables:
@@ -388,7 +242,7 @@ def validate(
             norms = [float(np.linalg.norm(p[v])) for p in preds]
             errs = [float(np.linalg.norm(s[v] - p[v])) for s, p in zip(sims, preds)]
             absolute[v] = errs
-            per_unit = min(n / a for n, a in zip(norms, amplitudes))  # the first order per unit amplitude
+            per_unit = min(n / a for n, a in zip(norms, held))  # the first order per unit amplitude
             negligible = per_unit <= NEGLIGIBLE * reach
             shares[v] = per_unit / reach if reach > 0 else 0.0
             rel[v] = None if negligible else [e / n for e, n in zip(errs, norms)]
@@ -396,8 +250,8 @@ def validate(
             # reference's own over the window where a run reports none
             least = getattr(replay, "resolution", {}).get(v, 0.0)
             floor = [max(precision * (reach * a if negligible else n), CREEP * c[v] if v in c else least)
-                     for n, a, c in zip(norms, amplitudes, creeps)]
-            resolved = [(a, e) for a, e, f in zip(amplitudes, errs, floor) if e > f]
+                     for n, a, c in zip(norms, held, creeps)]
+            resolved = [(a, e) for a, e, f in zip(held, errs, floor) if e > f]
             order[v] = fit_order(*zip(*resolved)) if len(resolved) >= 2 else None
         difference = {}
         if rolling is not None:
@@ -406,14 +260,16 @@ def validate(
             for v in variables:
                 n = float(np.linalg.norm(unit_pred[v]))
                 difference[v] = float(np.linalg.norm(unit_pred[v] - other[v])) / n if n > NEGLIGIBLE else None
-        results.append(Case(dw, dsr, amplitudes, rel, order, tuple(settled), tuple(residual), absolute,
+        results.append(Case(dw, dsr, tuple(held), rel, order, tuple(settled), tuple(residual), absolute,
                             tuple(sims), tuple(preds), label, ref, difference, tuple(undetermined), shares,
                             tuple(creeps) if any(creeps) else ()))
+    if failed and not results:
+        raise SimulationError(f"no replay finished ({len(failed)} tried); the first: {failed[0]}")
     notes = tuple(getattr(replay, "notes", ())) + extra_notes
     if getattr(grasp, "left_out", ()):
         notes += ("left out of the model (MuJoCo applies them to the hand): " + ", ".join(e.key for e in grasp.left_out),)
     scale = float(np.max(np.abs(np.concatenate([grasp.model.J.T @ grasp.fc, grasp.model.G @ grasp.fc]))))
-    return Validation(mode, tuple(results), replay.reference_residual(), notes, scale, hand)
+    return Validation(mode, tuple(results), replay.reference_residual(), notes, scale, hand, tuple(failed))
 
 
 def rolling_canonical(grasp: Grasp):
