@@ -24,7 +24,7 @@ from .scene import Scene
 from .spec import GraspSpec
 from .user_code import call_user_code, import_user_code
 
-__all__ = ["actuation_of", "mujoco_chain"]
+__all__ = ["actuation_of", "mujoco_chain", "mujoco_inputs", "acting_actuators"]
 
 
 def actuation_of(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, notes: list,
@@ -191,7 +191,7 @@ def mujoco_chain(spec, scene, forces: HandForces) -> Coupling:
     so that K_q (dq_r - dq) = B dx - K_q dq."""
     m = scene.source_model
     Kq = 0.5 * (forces.K + forces.K.T)
-    acting = [a for a in range(m.nu) if np.any(forces.B[:, a])]
+    acting = acting_actuators(forces)
     names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator{a}" for a in acting)
     notes = []
     idle = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator{a}" for a in range(m.nu) if a not in acting]
@@ -219,6 +219,24 @@ def mujoco_chain(spec, scene, forces: HandForces) -> Coupling:
               f"{', '.join(names) if len(names) <= 6 else f'({len(names)})'} as position-controlled inputs "
               "(S = K_q^-1 d tau/dx)")
     return Coupling(("compliant_joints", "hard_synergy"), source, names, synergy=SynergyMap.constant(S), notes=tuple(notes))
+
+
+def acting_actuators(forces: HandForces) -> list[int]:
+    """The actuators whose input moves the hand joints (a non-zero column of B = d tau/dx)."""
+    return [a for a in range(forces.B.shape[1]) if np.any(forces.B[:, a])]
+
+
+def mujoco_inputs(grasp) -> list[int] | None:
+    """The actuators whose inputs are the chain's reference input, in its order, where the chain
+    is :func:`mujoco_chain`'s (``stiffness.kq = "mujoco"``, no synergy in the spec: dsigma are
+    their ctrl, or act with activation dynamics); else None."""
+    spec, forces = grasp.spec, grasp.forces
+    if forces is None or spec is None or spec.actuation.parts is not None:
+        return None
+    if grasp.model.actuation.parts != ("compliant_joints", "hard_synergy"):
+        return None
+    acting = acting_actuators(forces)
+    return acting if len(acting) == grasp.model.sizes["sigma"] else None
 
 
 def _kq(spec, scene, sources, forces=None):

@@ -1,0 +1,173 @@
+"""Replaying predictions with the hand as MuJoCo simulates the MJCF ("mujoco" mode).
+
+Contacts mode's replay (:mod:`graspkit.sim.contacts`: the grasp's geom pairs as MuJoCo
+contacts calibrated to K_c's normal stiffness and fc0's normal preload, sticking friction,
+responses as differences to a baseline run, creep measured) with the hand as MuJoCo simulates
+it in place of graspkit's model of it: gravity, actuators, joint and tendon springs and dampers,
+equalities, joint and tendon limits, dry friction and the contacts between hand links or with
+the world stay as the MJCF has them. Only the object is graspkit's: its own collisions are the
+calibrated pairs alone, its gravity is compensated and the external wrench w0 + dw (which stands
+for every load on it at the reference) is applied as in contacts mode. No preload is applied to
+the hand: MuJoCo's own forces hold it at the reference (the reference residual says how well).
+
+The input reaches MuJoCo's hand
+
+- as MuJoCo inputs where the chain's reference input is them (``stiffness.kq = "mujoco"``
+  without a synergy: dsigma are the actuators' ctrl, or their activation act where they have
+  activation dynamics; activations are held, at rest they are stationary);
+- else as the torque the chain's reference motion exerts on joints of its stiffness, K_q dq_r,
+  with dq_r from the chain's own equations at the simulated q (a soft synergy's sigma in its
+  equilibrium, :mod:`graspkit.sim.network`): MuJoCo supplies the hand's restoring force,
+  graspkit the chain's push. A hand MuJoCo holds differently from K_q shows as an error.
+
+Compared: dfc, du, dq, and dtau measured as the hand's own generalized force (everything MuJoCo
+applies to the hand but the object's contacts, with graspkit's push) less J^T fc0; a chain's
+internal variables (sigma, eta, q_r) where graspkit's push carries them, not for MuJoCo inputs.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..errors import SimulationError
+from ..scene.chain import mujoco_inputs
+from ..scene.grasp import Grasp
+from ..scene.hand_forces import hand_forces
+from .contacts import STEP_FRACTION, ContactReplay
+from .modes import ConstrainedModes, tangent_stiffness
+from .pairs import contact_pairs_model
+
+__all__ = ["MujocoReplay", "LIMITATIONS"]
+
+LIMITATIONS = ("mujoco mode: the MJCF's hand as MuJoCo simulates it (gravity, actuators, springs, equalities, limits, "
+               "dry friction, contacts between hand links) against the object's calibrated contact pairs; what MuJoCo "
+               "does that the linear model does not (dry friction's creep, limits switching, its soft constraints' "
+               "compliance) shows as error")
+_C = mujoco.mjtConstraint
+
+
+class _Stiffness:
+    """What :func:`graspkit.sim.modes.tangent_stiffness` reads of a chain: d tau/dq."""
+
+    def __init__(self, K: np.ndarray):
+        self.joint_stiffness = K
+
+
+class MujocoReplay(ContactReplay):
+    """Mujoco-mode replay (see the module doc); options as :class:`ContactReplay`'s."""
+
+    mode = "mujoco"
+
+    def __init__(self, grasp: Grasp, **kwargs):
+        act = grasp.model.actuation
+        if act.rigid:
+            raise SimulationError(
+                f"mujoco mode replays chains on free joints; the actuation {act.describe()} ties the joints to the "
+                "synergy rigidly, which MuJoCo's hand does not (its equalities are soft): model the hand as MuJoCo "
+                "applies it (stiffness.kq = \"mujoco\") or validate graspkit's model in spring mode")
+        self.inputs = mujoco_inputs(grasp)
+        self._hand = grasp.forces if grasp.forces is not None else hand_forces(grasp.scene, parts=False)
+        source = grasp.scene.source_data
+        self.ctrl0, self.act0 = np.array(source.ctrl), np.array(source.act)
+        super().__init__(grasp, **kwargs)
+        m = self.model
+        self._ctrl_in, self._act_in = [], []  # (position in dsigma, ctrl or act address)
+        for k, a in enumerate(self.inputs or ()):
+            if m.actuator_actnum[a] > 0:
+                self._act_in.append((k, int(m.actuator_actadr[a] + m.actuator_actnum[a] - 1)))
+            else:
+                self._ctrl_in.append((k, int(a)))
+        self._Kq = None if self.inputs is not None else np.asarray(grasp.model.Kq, float)
+        #: the variables MuJoCo's run measures: a chain's own only where graspkit's push carries them
+        self.compared = ("fc", "u", "q", "tau") if self.inputs is not None else None
+        self.notes.insert(0, LIMITATIONS)
+        how = ("the input as the actuators' " + ("ctrl" if not self._act_in else "ctrl and activations")
+               if self.inputs is not None else "the input as the chain's push K_q dq_r on MuJoCo's hand")
+        self.notes.insert(1, how)
+
+    # --- the model: MuJoCo's hand kept, the object graspkit's ----------------------------------------
+    def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
+        m, self._pairs, notes = contact_pairs_model(grasp, impedance=self.impedance, friction=self.friction,
+                                                    noslip=self.noslip, keep_hand=True)
+        self.notes.extend(notes)
+        return m
+
+    def _strip(self, m: mujoco.MjModel) -> None:
+        """Nothing of MuJoCo's hand is switched off (the object's gravity is compensated in the pairs model)."""
+
+    def _damping_and_step(self) -> None:
+        """Modes of MuJoCo's hand stiffness (K of :mod:`graspkit.scene.hand_forces`, with the chain's
+        push's share where graspkit applies one) with sticking contacts."""
+        self._M = self._mass()
+        dtau = -0.5 * (self._hand.K + self._hand.K.T)  # d tau / dq of MuJoCo's hand
+        if self.inputs is None:  # and of the chain's push, K_q dq_r(q)
+            dtau = dtau + self.network.joint_stiffness + np.asarray(self.grasp.model.Kq, float)
+        Kn, A = self._sticking
+        full = tangent_stiffness(self.grasp.model, _Stiffness(dtau), Kc=Kn)
+        self.modes = ConstrainedModes(full, self._M, A)
+        self.omega_min, self.omega_max, self.C = self.modes.omega_min, self.modes.omega_max, self.modes.C
+        self.model.opt.timestep = STEP_FRACTION / self.omega_max
+
+    # --- forces: MuJoCo's on the hand, the input as MuJoCo inputs or graspkit's push -----------------
+    def _state_forces(self, dw, dref, qfrc: np.ndarray) -> dict:
+        d = self.data
+        fc = self._contact_forces(qfrc)
+        q = d.qpos[self.hand_qpos]
+        state = {"fc": fc, "q": q.copy(), "u": d.qpos[self.chain_qpos].copy()}
+        self._set_inputs(dref)
+        if self.inputs is None:
+            dq = q - self.q_ref
+            act = self.network.solve(dq, dref)
+            qfrc[self.hand_dofs] += act["tau"] + self._Kq @ dq  # K_q dq_r: the chain's push
+            state.update({f"d{k}": v for k, v in act.items() if k != "tau"})
+        self.forces.wrench(self.w0 + dw, qfrc, self.object_dofs)
+        return state
+
+    def _set_inputs(self, dref) -> None:
+        """The MuJoCo inputs of the run: the reference's ctrl and act, plus dref where they are the input."""
+        d = self.data
+        d.ctrl[:] = self.ctrl0
+        d.act[:] = self.act0  # held: stationary at rest
+        for k, a in self._ctrl_in:
+            d.ctrl[a] += dref[k]
+        for k, a in self._act_in:
+            d.act[a] += dref[k]
+
+    def _residual(self, qfrc: np.ndarray) -> np.ndarray:
+        d = self.data
+        mujoco.mj_fwdActuation(self.model, d)  # the actuators' force at this step's inputs (MuJoCo's comes later)
+        total = qfrc + d.qfrc_constraint + d.qfrc_actuator + d.qfrc_passive - d.qfrc_bias
+        return total[self.dofs]
+
+    def final_state(self, dw, dref, state: dict) -> dict:
+        """Contacts mode's final state, with dtau: the hand's own generalized force less J^T fc0.
+        The inputs are set first: MuJoCo's contact forces there depend on them (a restored track
+        state holds qfrc_applied, not ctrl)."""
+        self._set_inputs(dref)
+        state = super().final_state(dw, dref, state)
+        d = self.data
+        qfrc = np.zeros(self.model.nv)
+        self._state_forces(dw, dref, qfrc)
+        own = qfrc + d.qfrc_actuator + d.qfrc_passive - d.qfrc_bias + d.qfrc_constraint - self._object_force()
+        state["dtau"] = own[self.hand_dofs] - self.tau0
+        return state
+
+    def _object_force(self) -> np.ndarray:
+        """The generalized force of the object's contacts (their constraint rows' J^T f)."""
+        m, d = self.model, self.data
+        f = np.array(d.efc_force)
+        types, ids = np.asarray(d.efc_type), np.asarray(d.efc_id)
+        rows = types >= int(_C.mjCNSTR_CONTACT_FRICTIONLESS)
+        if np.any(rows):
+            bodies = m.geom_bodyid[np.asarray(d.contact.geom)[ids[rows]]]
+            rows[rows] = self._object_bodies[bodies].any(axis=1)
+        f[~rows] = 0.0
+        out = np.zeros(m.nv)
+        if f.size:
+            mujoco.mj_mulJacTVec(m, d, out, f)
+        return out
+
+    def settings(self) -> str:
+        return super().settings().replace("mode contacts", "mode mujoco (the MJCF's hand)", 1)
+
