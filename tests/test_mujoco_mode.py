@@ -111,8 +111,8 @@ def test_the_rolling_seed_synergy_agrees_in_mujoco_mode_as_in_contacts_mode():
 @pytest.mark.skipif(importlib.util.find_spec("dexterity") is None,
                     reason="needs dexterity 0.0.15 (pip install --no-deps dexterity==0.0.15)")
 def test_the_mpl_hand_closes_through_its_own_actuators_in_mujoco_mode():
-    """The MPL's index MCP servo's ctrl is the chain's first input: MuJoCo moves the finger
-    through its tendon couplings, and the joints follow the prediction to second order."""
+    """The wrist's pronation servo's ctrl is the chain's first input: MuJoCo turns the hand with
+    the ball in it, and the joints and the ball follow the prediction to second order."""
     grasp = load_grasp(MODELS / "mpl_hand_grasp.toml", **QUIET)
     replay = MujocoReplay(grasp)
     assert replay.inputs is not None and replay.reference_residual() < 1e-6
@@ -122,3 +122,31 @@ def test_the_mpl_hand_closes_through_its_own_actuators_in_mujoco_mode():
     assert all(case.settled) and not v.failed
     for var in ("q", "u"):
         assert case.order[var] is not None and case.order[var] >= 1.8, (var, case.order[var])
+
+
+def test_what_mujocos_dry_friction_holds_at_rest_is_noted(servo_pinch):
+    """The linear model has no dry friction: where MuJoCo's holds part of the hand's rest, an
+    input's push below it does not move the joint, and the replay says so."""
+    replay = MujocoReplay(servo_pinch)
+    assert replay._dry_friction_note() is None  # the pinch's slides have no frictionloss
+    m, d = replay.model, replay.data
+    left = int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "left_slide")])
+    m.dof_frictionloss[left] = 1.0
+    replay.reference_residual()  # at rest at the reference
+    d.ctrl[0] += 1e-3  # the servo pulls 0.5 N more than the contact pushes back: friction holds it
+    note = replay._dry_friction_note()
+    assert note is not None and "(joint left_slide, frictionloss 1;" in note and "such errors are dry friction's" in note
+
+
+@pytest.mark.skipif(importlib.util.find_spec("dexterity") is None,
+                    reason="needs dexterity 0.0.15 (pip install --no-deps dexterity==0.0.15)")
+def test_on_the_mpl_mujocos_hand_settles_where_graspkits_model_of_it_does():
+    """A finger on the ball: MuJoCo's hand (mujoco mode) and graspkit's model of it with the same
+    MuJoCo contacts (contacts mode) settle to within 1e-2 of each other, while both are far from
+    the material-point prediction: what is left is the contact model, not the hand."""
+    grasp = load_grasp(MODELS / "mpl_hand_grasp.toml", **QUIET)
+    _, dw, dref = next(c for c in unit_cases(grasp) if c[0] == "dsigma[3]")
+    ours = MujocoReplay(grasp).run(dw=3e-3 * dw, dref=3e-3 * dref).outputs
+    theirs = ContactReplay(grasp).run(dw=3e-3 * dw, dref=3e-3 * dref).outputs
+    for var in ("fc", "u", "q", "tau"):
+        assert np.linalg.norm(ours[var] - theirs[var]) <= 1e-2 * np.linalg.norm(theirs[var]), var

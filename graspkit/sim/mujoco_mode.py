@@ -23,6 +23,8 @@ The input reaches MuJoCo's hand
 Compared: dfc, du, dq, and dtau measured as the hand's own generalized force (everything MuJoCo
 applies to the hand but the object's contacts, with graspkit's push) less J^T fc0; a chain's
 internal variables (sigma, eta, q_r) where graspkit's push carries them, not for MuJoCo inputs.
+The linear model has no dry friction: where MuJoCo's holds part of the hand at rest (after the
+baseline's window), a note says how much, since a push below it does not move a joint.
 """
 
 from __future__ import annotations
@@ -167,6 +169,38 @@ class MujocoReplay(ContactReplay):
         if f.size:
             mujoco.mj_mulJacTVec(m, d, out, f)
         return out
+
+    def _baseline_at(self, step: float, progress):
+        first = not self._baselines
+        base = super()._baseline_at(step, progress)
+        if first:  # the data holds the baseline's last state: what dry friction carries there
+            note = self._dry_friction_note()
+            if note:
+                self.notes.append(note)
+        return base
+
+    def _dry_friction_note(self) -> str | None:
+        """How much of the hand's rest MuJoCo's dry friction (frictionloss) holds: the linear
+        model has none, so an input that pushes a joint by less does not move it in MuJoCo."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        types = np.asarray(d.efc_type)
+        rows = (types == int(_C.mjCNSTR_FRICTION_DOF)) | (types == int(_C.mjCNSTR_FRICTION_TENDON))
+        if not np.any(rows):
+            return None
+        f = np.where(rows, d.efc_force, 0.0)
+        held = np.zeros(m.nv)
+        mujoco.mj_mulJacTVec(m, d, held, f)
+        held = np.abs(held[self.hand_dofs])
+        k = int(np.argmax(held))
+        if held[k] == 0.0:
+            return None
+        dof = int(self.hand_dofs[k])
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(m.dof_jntid[dof])) or f"dof {dof}"
+        return (f"MuJoCo's dry friction holds the hand at rest with up to {held[k]:.2g} N m (joint {name}, frictionloss "
+                f"{m.dof_frictionloss[dof]:g}; {int(np.sum(held > 0.5 * m.dof_frictionloss[self.hand_dofs]))} joint(s) "
+                "above half their bound): the linear model has no dry friction, so an input that pushes a joint by less "
+                "than its frictionloss does not move it here, and such errors are dry friction's")
 
     def settings(self) -> str:
         return super().settings().replace("mode contacts", "mode mujoco (the MJCF's hand)", 1)
