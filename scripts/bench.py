@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Speed of graspkit's analysis against floors measured in the same run.
 
-    python scripts/bench.py [--json] [--repeat N] [--batch N] [--no-sweep] [--no-contacts]
+    python scripts/bench.py [--json] [--repeat N] [--batch N] [--no-sweep] [--no-contacts] [--no-mujoco]
 
 For each bundled grasp (the paper's example, the tripod hand and, when gymnasium-robotics is
 installed, the Shadow hand):
@@ -37,6 +37,9 @@ installed, the Shadow hand):
 - contacts: contacts mode on the rolling seed grasps (MuJoCo's own contacts): per replay of every
   unit input at amplitude 1e-3 (settled to 1e-7 of the response, the baseline run excluded), its
   steps, and the whole default validation (every unit input at three amplitudes, with baseline);
+- mujoco: the default validation of the Shadow power grasp in mujoco mode (the MJCF's hand as
+  MuJoCo simulates it: 8 unit inputs at three amplitudes, with the baseline) on every core and on
+  one, the floor being the one-core run's time over the cores (perfectly parallel replays);
 - threads: the BLAS libraries and their thread counts outside graspkit's calls (graspkit runs its
   small dense algebra on one BLAS thread, graspkit._threads; floors and analyses are timed so).
 """
@@ -79,6 +82,7 @@ CONTACTS = {
     "seed_power_grasp_synergy_rolling": ROOT / "models" / "seed_power_grasp_synergy_rolling.toml",
     "seed_power_grasp_rolling": ROOT / "models" / "seed_power_grasp_rolling.toml",
 }
+MUJOCO = {"shadow_hand_grasp": ROOT / "models" / "shadow_hand_grasp.toml"}
 SWEEP = (10, 20, 50, 100, 200)
 ROUNDS = 10  # runs come in rounds that alternate the analysis and its floor (or the bare LU)
 
@@ -252,6 +256,23 @@ def contacts_mode(spec) -> dict:
             "agrees": not v.disagreements() and not v.unconfirmed() and v.all_settled, "time_step_s": replay.timestep}
 
 
+def mujoco_mode(spec) -> dict:
+    """The default validation in mujoco mode on every core and on one (see the module doc)."""
+    from graspkit.sim.parallel import available_cores
+
+    grasp = load_grasp(spec, progress=lambda s: None)
+    out = {"cores": available_cores()}
+    for workers, key in ((None, "validation_s"), (1, "one_core_s")):
+        start = time.perf_counter()
+        v = validate(grasp, mode="mujoco", workers=workers)
+        out[key] = time.perf_counter() - start
+    out["floor_s"] = out["one_core_s"] / out["cores"]
+    out["ratio"] = out["validation_s"] / out["floor_s"]
+    out["replays"], out["failed"] = sum(len(c.amplitudes) for c in v.cases) + len(v.failed), len(v.failed)
+    out["agrees"] = not v.disagreements() and not v.unconfirmed() and v.all_settled
+    return out
+
+
 def batches(spec, qpos, engine: str) -> dict:
     """grasps/s per core of ``graspkit batch`` on ``engine`` with 1 and 2 workers, and the
     engine's round trip per chunk (engine start-up excluded; the workers' first rows, which
@@ -271,6 +292,7 @@ def main() -> int:
     parser.add_argument("--batch", type=int, default=400, help="configurations for the batch throughput (0: skip)")
     parser.add_argument("--no-sweep", action="store_true", help="skip the size sweep")
     parser.add_argument("--no-contacts", action="store_true", help="skip contacts mode")
+    parser.add_argument("--no-mujoco", action="store_true", help="skip mujoco mode")
     args = parser.parse_args()
     say = (lambda *a: None) if args.json else print
     results, configurations = {}, {}
@@ -326,6 +348,13 @@ def main() -> int:
             say(f"{name:34s} contacts mode: {c['replay_s'] * 1e3:7.1f} ms per replay ({c['replay_steps']} steps of "
                 f"{c['time_step_s'] * 1e3:.2f} ms), validation {c['validation_s']:5.1f} s, "
                 + ("agrees" if c["agrees"] else "DISAGREES"))
+    if not args.no_mujoco and importlib.util.find_spec("gymnasium_robotics") is not None:
+        doc["mujoco"] = {}
+        for name, spec in MUJOCO.items():
+            doc["mujoco"][name] = c = mujoco_mode(spec)
+            say(f"{name:34s} mujoco mode: validation {c['validation_s']:5.1f} s on {c['cores']} cores ({c['replays']} "
+                f"replays, {c['failed']} did not finish), {c['one_core_s']:5.1f} s on one (floor "
+                f"{c['floor_s']:5.1f} s, ratio {c['ratio']:.2f}), " + ("agrees" if c["agrees"] else "does not agree"))
     # batches last: a Ray cluster's processes would share the 2 cores with every other measurement
     engines = ["local"] + (["ray"] if configurations and importlib.util.find_spec("ray") is not None else [])
     for engine in engines:

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from graspkit.cli import main
 from graspkit.errors import SimulationError
 from graspkit.scene.grasp import load_grasp
 from graspkit.scene.spec import load_spec
@@ -31,13 +32,18 @@ QUIET = {"progress": lambda s: None}
 
 
 @pytest.fixture(scope="module")
-def servo_pinch(tmp_path_factory):
+def servo_pinch_spec(tmp_path_factory) -> Path:
     """tests/scenes/pinch.toml with the hand as MuJoCo holds it: each finger's position servo
     (kp 500) is a stiffness, its ctrl the chain's input."""
     text = (SCENES / "pinch.toml").read_text().replace('mjcf = "pinch.xml"', f'mjcf = "{SCENES / "pinch.xml"}"')
     path = tmp_path_factory.mktemp("pinch") / "pinch.toml"
     path.write_text(text.replace("ks = 100.0", 'kq = "mujoco"'))
-    return load_grasp(path, **QUIET)
+    return path
+
+
+@pytest.fixture(scope="module")
+def servo_pinch(servo_pinch_spec):
+    return load_grasp(servo_pinch_spec, **QUIET)
 
 
 def test_a_servo_pinch_settles_where_its_springs_in_series_say_in_parallel_as_one_after_the_other(servo_pinch):
@@ -150,3 +156,14 @@ def test_on_the_mpl_mujocos_hand_settles_where_graspkits_model_of_it_does():
     theirs = ContactReplay(grasp).run(dw=3e-3 * dw, dref=3e-3 * dref).outputs
     for var in ("fc", "u", "q", "tau"):
         assert np.linalg.norm(ours[var] - theirs[var]) <= 1e-2 * np.linalg.norm(theirs[var]), var
+
+
+def test_validate_mode_mujoco_on_the_command_line(servo_pinch_spec, capsys):
+    code = main(["validate", str(servo_pinch_spec), "--mode", "mujoco", "--dref", "1,0", "--amplitudes", "0.003,0.001",
+                 "--workers", "2"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.out + captured.err
+    assert "validation by simulation (mujoco mode)" in captured.out
+    assert "note: the input as the actuators' ctrl" in captured.out
+    assert "verdict: the prediction agrees with the replay" in captured.out
+    assert "2 replays on 2 processes" in captured.err

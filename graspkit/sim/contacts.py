@@ -87,6 +87,7 @@ class ContactReplay(Baselines, SpringReplay):
 
     mode = "contacts"
     _steady = False  # the last settling check found a steady creep
+    _stepping, _watched = False, True  # within a step's evaluation; a recording watches every frame
 
     def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = PERIODS,
                  tolerance: float = SETTLE_TOLERANCE, noslip: int = NOSLIP_ITERATIONS, **kwargs):
@@ -182,7 +183,11 @@ class ContactReplay(Baselines, SpringReplay):
         return v if self.determinate is None or self.determinate.trivial else self.determinate.motions @ v
 
     def evaluate(self, dw, dref):
-        out = super().evaluate(dw, dref)
+        self._stepping = True  # fc is measured at the run's end (final_state), each step only when watched
+        try:
+            out = super().evaluate(dw, dref)
+        finally:
+            self._stepping = False
         if self._track is not None:
             self._track.record(self.data.time)  # the state a run that settles now ends in
         return out
@@ -216,12 +221,12 @@ class ContactReplay(Baselines, SpringReplay):
     def _window_run(self, dw, dref, progress, on_frame, frame_every) -> tuple[Replay, Track]:
         """A run within the window, and its track."""
         saved = self.max_time
-        self.max_time, self._track = self.window, Track(self.data)
+        self.max_time, self._track, self._watched = self.window, Track(self.data), on_frame is not None
         try:
             out = SpringReplay.run(self, dw=dw, dref=dref, progress=progress, on_frame=on_frame, frame_every=frame_every)
             return out, self._track
         finally:
-            self.max_time, self._track = saved, None
+            self.max_time, self._track, self._watched = saved, None, True
 
     # --- the model with calibrated contact pairs ----------------------------------------------------
     def _build_model(self, grasp: Grasp) -> mujoco.MjModel:
@@ -235,7 +240,9 @@ class ContactReplay(Baselines, SpringReplay):
         """fc from MuJoCo's contacts (mj_contactForce), in the validated model's frames: the
         object-attached frames about the material points, or for the rolling model the frames
         of MuJoCo's own contact (:mod:`graspkit.scene.rolling`) about its point. MuJoCo applies
-        the forces itself; nothing is added to ``qfrc``."""
+        the forces itself; nothing is added to ``qfrc``. None while stepping unwatched (nothing reads it)."""
+        if self._stepping and not self._watched:
+            return None
         m, d = self.model, self.data
         Rc, p_o = self.forces.now()[:2]
         if self.rolling:
