@@ -39,7 +39,8 @@ installed, the Shadow hand):
   steps, and the whole default validation (every unit input at three amplitudes, with baseline);
 - mujoco: the default validation of the Shadow power grasp in mujoco mode (the MJCF's hand as
   MuJoCo simulates it: 8 unit inputs at three amplitudes, with the baseline) on every core and on
-  one, the floor being the one-core run's time over the cores (perfectly parallel replays);
+  one; the floor is the baseline (every replay is compared with it as it runs, so it runs first)
+  plus the one-core run's replays shared perfectly over the cores;
 - threads: the BLAS libraries and their thread counts outside graspkit's calls (graspkit runs its
   small dense algebra on one BLAS thread, graspkit._threads; floors and analyses are timed so).
 """
@@ -70,7 +71,7 @@ from graspkit.scene.grasp import load_grasp
 from graspkit.sim.contacts import ContactReplay
 from graspkit.sim.manifold import Manifold, solve_equilibrium
 from graspkit.sim.springs import SpringReplay
-from graspkit.sim.validation import unit_cases, validate
+from graspkit.sim.validation import make_replay, unit_cases, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {
@@ -262,11 +263,14 @@ def mujoco_mode(spec) -> dict:
 
     grasp = load_grasp(spec, progress=lambda s: None)
     out = {"cores": available_cores()}
+    start = time.perf_counter()
+    make_replay(grasp, "mujoco").prepare()  # the baseline every replay is compared with: it runs first
+    out["baseline_s"] = time.perf_counter() - start
     for workers, key in ((None, "validation_s"), (1, "one_core_s")):
         start = time.perf_counter()
         v = validate(grasp, mode="mujoco", workers=workers)
         out[key] = time.perf_counter() - start
-    out["floor_s"] = out["one_core_s"] / out["cores"]
+    out["floor_s"] = out["baseline_s"] + (out["one_core_s"] - out["baseline_s"]) / out["cores"]
     out["ratio"] = out["validation_s"] / out["floor_s"]
     out["replays"], out["failed"] = sum(len(c.amplitudes) for c in v.cases) + len(v.failed), len(v.failed)
     out["agrees"] = not v.disagreements() and not v.unconfirmed() and v.all_settled
@@ -353,7 +357,8 @@ def main() -> int:
         for name, spec in MUJOCO.items():
             doc["mujoco"][name] = c = mujoco_mode(spec)
             say(f"{name:34s} mujoco mode: validation {c['validation_s']:5.1f} s on {c['cores']} cores ({c['replays']} "
-                f"replays, {c['failed']} did not finish), {c['one_core_s']:5.1f} s on one (floor "
+                f"replays after a baseline of {c['baseline_s']:.1f} s, "
+                f"{c['failed']} did not finish), {c['one_core_s']:5.1f} s on one (floor "
                 f"{c['floor_s']:5.1f} s, ratio {c['ratio']:.2f}), " + ("agrees" if c["agrees"] else "does not agree"))
     # batches last: a Ray cluster's processes would share the 2 cores with every other measurement
     engines = ["local"] + (["ray"] if configurations and importlib.util.find_spec("ray") is not None else [])

@@ -87,7 +87,8 @@ class BlockLayout:
         vector = np.asarray(vector)
         if vector.shape[axis] != self.total:
             raise ShapeError(f"expected {self.total} entries along axis {axis}, got {vector.shape[axis]}")
-        return {n: np.take(vector, np.arange(self.total)[self.slice(n)], axis=axis) for n in self.names}
+        index = (slice(None),) * (axis % vector.ndim)
+        return {n: vector[index + (self.slice(n),)].copy() for n in self.names}
 
     def join(self, blocks: Mapping[str, np.ndarray], *, missing_zero: bool = True) -> np.ndarray:
         """Inverse of :meth:`split` for vectors; absent blocks are zero when ``missing_zero``."""

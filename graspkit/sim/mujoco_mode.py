@@ -81,6 +81,7 @@ class MujocoReplay(ContactReplay):
             else:
                 self._ctrl_in.append((k, int(a)))
         self._Kq = None if self.inputs is not None else np.asarray(grasp.model.Kq, float)
+        self._push_q = None if self._Kq is None else self.network.joint_stiffness + self._Kq  # d(K_q dq_r)/dq
         #: the variables MuJoCo's run measures: a chain's own only where graspkit's push carries them
         self.compared = ("fc", "u", "q", "tau") if self.inputs is not None else None
         self.notes.insert(0, LIMITATIONS)
@@ -120,9 +121,12 @@ class MujocoReplay(ContactReplay):
         self._set_inputs(dref)
         if self.inputs is None:
             dq = q - self.q_ref
-            act = self.network.solve(dq, dref)
-            qfrc[self.hand_dofs] += act["tau"] + self._Kq @ dq  # K_q dq_r: the chain's push
-            state.update({f"d{k}": v for k, v in act.items() if k != "tau"})
+            if self._stepping and not self._watched and self.network.synergy is None:  # a linear chain: one product
+                qfrc[self.hand_dofs] += self._push_q @ dq + self.network.input_torque @ dref
+            else:
+                act = self.network.solve(dq, dref)
+                qfrc[self.hand_dofs] += act["tau"] + self._Kq @ dq  # K_q dq_r: the chain's push
+                state.update({f"d{k}": v for k, v in act.items() if k != "tau"})
         self.forces.wrench(self.w0 + dw, qfrc, self.object_dofs)
         return state
 
