@@ -283,9 +283,10 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes_them(tmp_path):
 
 
 def test_bench_script_json():
-    # contacts mode's figures come from the same replays test_contacts_mode runs (minutes): not here
+    # contacts and mujoco mode's figures come from replays test_contacts_mode and test_mujoco_mode
+    # run (minutes): not here
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "--json", "--repeat", "2", "--batch", "4",
-                           "--no-contacts"], capture_output=True, text=True, timeout=600)
+                           "--no-contacts", "--no-mujoco"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     cases = doc["cases"]

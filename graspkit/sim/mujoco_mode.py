@@ -9,6 +9,8 @@ the world stay as the MJCF has them. Only the object is graspkit's: its own coll
 calibrated pairs alone, its gravity is compensated and the external wrench w0 + dw (which stands
 for every load on it at the reference) is applied as in contacts mode. No preload is applied to
 the hand: MuJoCo's own forces hold it at the reference (the reference residual says how well).
+The settings that make the friction stick (elliptic cones, impratio, noslip iterations) are
+global in MuJoCo: the hand's own contacts get them too.
 
 The input reaches MuJoCo's hand
 
