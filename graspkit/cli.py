@@ -5,7 +5,8 @@
                           [--rtol R] [--exact] [--method lu|gerome-b] [--matrices]
     graspkit extract SPEC.toml -o FILE.npz [--force]
     graspkit validate SPEC.toml [--dref ..] [--dw ..] [--subspace NAME] [--amplitudes a1,a2,..]
-                                [--mode statics|springs|contacts|mujoco] [--workers N] [--rrd F] [--json]
+                                [--mode statics|springs|contacts|mujoco] [--workers N] [--budget S]
+                                [--rrd FILE] [--force] [--json]
     graspkit animate SPEC.toml --subspace NAME --rrd FILE [--force]
     graspkit steer SPEC.toml (--target-u ..|--target-margin M|--target-fc ..|--load K|--target-w ..)
                              [--steps N] [--budget S] [--json] [--rrd FILE] [--png FILE] [--force]
