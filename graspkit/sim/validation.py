@@ -53,7 +53,7 @@ PRECISION = 1e-6
 #: contacts mode: errors below this many times the creep a run's input adds (the replay's
 #: resolution where a run reports none) are not resolved
 CREEP = 2.0
-#: how a prediction is replayed: spring-mode simulation, MuJoCo's contacts, or exact statics
+#: how a prediction is replayed: spring-mode simulation, MuJoCo's contacts, exact statics, or MuJoCo's own hand
 MODES = ("springs", "contacts", "statics", "mujoco")
 
 
