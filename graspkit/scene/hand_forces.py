@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 
 from .detection import CCD_ITERATIONS, CCD_TOLERANCE
-from .hand_terms import actuator_moments, actuator_stiffness, efc_jacobian, springs
+from .hand_terms import actuator_moments, actuator_stiffness, dry_friction_rows, efc_jacobian, object_contact_rows, springs
 from .mjcf import mj_name, subtree
 
 __all__ = ["HandElement", "HandForces", "hand_forces", "model_hand_forces", "hand_elements", "source_hand_joints", "STEP"]
@@ -185,14 +185,7 @@ class _Evaluator:
 
     def _rows(self) -> np.ndarray:
         """Which constraint rows are the hand's: not dry friction, not a contact on the object."""
-        d = self.d
-        types = np.asarray(d.efc_type)
-        keep = (types != int(_C.mjCNSTR_FRICTION_DOF)) & (types != int(_C.mjCNSTR_FRICTION_TENDON))
-        contact = types >= int(_C.mjCNSTR_CONTACT_FRICTIONLESS)
-        if np.any(contact):
-            bodies = self.m.geom_bodyid[np.asarray(d.contact.geom)[np.asarray(d.efc_id)[contact]]]
-            keep[contact] = ~self.is_object[bodies].any(axis=1)
-        return keep
+        return ~dry_friction_rows(self.d) & ~object_contact_rows(self.m, self.d, self.is_object)
 
     def generalized(self, f: np.ndarray) -> np.ndarray:
         out = np.zeros(self.m.nv)

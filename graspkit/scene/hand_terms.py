@@ -1,6 +1,7 @@
 """MuJoCo's arrays, dense and by element, for :mod:`graspkit.scene.hand_forces`: the constraint
 Jacobian, the actuators' moment arms, the passive springs' forces split by the joint or tendon
-they belong to, and which actuators' forces change with the configuration."""
+they belong to, which actuators' forces change with the configuration, and which constraint
+rows are dry friction or a contact on the object."""
 
 from __future__ import annotations
 
@@ -9,9 +10,26 @@ import numpy as np
 
 from .mjcf import mj_name
 
-__all__ = ["efc_jacobian", "actuator_moments", "springs", "actuator_stiffness"]
+__all__ = ["efc_jacobian", "actuator_moments", "springs", "actuator_stiffness", "dry_friction_rows", "object_contact_rows"]
 
 _OBJ = mujoco.mjtObj
+_C = mujoco.mjtConstraint
+
+
+def dry_friction_rows(d) -> np.ndarray:
+    """Mask over d's constraint rows: dry friction (``frictionloss`` of dofs and tendons)."""
+    types = np.asarray(d.efc_type)
+    return (types == int(_C.mjCNSTR_FRICTION_DOF)) | (types == int(_C.mjCNSTR_FRICTION_TENDON))
+
+
+def object_contact_rows(m, d, is_object: np.ndarray) -> np.ndarray:
+    """Mask over d's constraint rows: the rows of contacts with a geom on a body that ``is_object``
+    (a mask over m's bodies) marks, their friction rows included."""
+    rows = np.asarray(d.efc_type) >= int(_C.mjCNSTR_CONTACT_FRICTIONLESS)
+    if np.any(rows):
+        bodies = m.geom_bodyid[np.asarray(d.contact.geom)[np.asarray(d.efc_id)[rows]]]
+        rows[rows] = is_object[bodies].any(axis=1)
+    return rows
 
 
 def efc_jacobian(m, d) -> np.ndarray:

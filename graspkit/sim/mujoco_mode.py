@@ -38,6 +38,7 @@ from ..errors import SimulationError
 from ..scene.chain import mujoco_inputs
 from ..scene.grasp import Grasp
 from ..scene.hand_forces import hand_forces
+from ..scene.hand_terms import dry_friction_rows, object_contact_rows
 from .contacts import STEP_FRACTION, ContactReplay
 from .modes import ConstrainedModes, tangent_stiffness
 from .pairs import contact_pairs_model
@@ -48,7 +49,6 @@ LIMITATIONS = ("mujoco mode: the MJCF's hand as MuJoCo simulates it (gravity, ac
                "dry friction, contacts between hand links) against the object's calibrated contact pairs; what MuJoCo "
                "does that the linear model does not (dry friction's creep, limits switching, its soft constraints' "
                "compliance) shows as error")
-_C = mujoco.mjtConstraint
 
 
 class _Stiffness:
@@ -164,13 +164,7 @@ class MujocoReplay(ContactReplay):
     def _object_force(self) -> np.ndarray:
         """The generalized force of the object's contacts (their constraint rows' J^T f)."""
         m, d = self.model, self.data
-        f = np.array(d.efc_force)
-        types, ids = np.asarray(d.efc_type), np.asarray(d.efc_id)
-        rows = types >= int(_C.mjCNSTR_CONTACT_FRICTIONLESS)
-        if np.any(rows):
-            bodies = m.geom_bodyid[np.asarray(d.contact.geom)[ids[rows]]]
-            rows[rows] = self._object_bodies[bodies].any(axis=1)
-        f[~rows] = 0.0
+        f = np.where(object_contact_rows(m, d, self._object_bodies), d.efc_force, 0.0)
         out = np.zeros(m.nv)
         if f.size:
             mujoco.mj_mulJacTVec(m, d, out, f)
@@ -190,8 +184,7 @@ class MujocoReplay(ContactReplay):
         model has none, so an input that pushes a joint by less does not move it in MuJoCo."""
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)
-        types = np.asarray(d.efc_type)
-        rows = (types == int(_C.mjCNSTR_FRICTION_DOF)) | (types == int(_C.mjCNSTR_FRICTION_TENDON))
+        rows = dry_friction_rows(d)
         if not np.any(rows):
             return None
         f = np.where(rows, d.efc_force, 0.0)
