@@ -167,3 +167,34 @@ def test_validate_mode_mujoco_on_the_command_line(servo_pinch_spec, capsys):
     assert "note: the input as the actuators' ctrl" in captured.out
     assert "verdict: the prediction agrees with the replay" in captured.out
     assert "2 replays on 2 processes" in captured.err
+
+
+SPECS = sorted(MODELS.glob("*.toml"))
+#: the bundled specs mujoco mode cannot replay, and why (each a one-line refusal)
+REFUSED = {
+    "seed_coupled_joints.toml": "ties the joints to the synergy rigidly",  # a hard synergy on rigid joints
+    "seed_adaptive_synergy.toml": "has no joint stiffness K_q",  # MuJoCo's hand holds the whole tendon chain
+    # servo-only model of a hand whose J0 joints MuJoCo moves through tendons: MuJoCo's hand is not
+    # stable there by its linearization
+    "shadow_hand_pinch_rolling.toml": "not positive definite",
+}
+
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.name for p in SPECS])
+def test_every_bundled_spec_sets_up_in_mujoco_mode_or_is_refused_in_one_line(path):
+    """MuJoCo's own hand holds each spec's reference as well as the hand check says it does (the
+    residual of MuJoCo's forces at rest, the object's calibrated contacts with their preload); a
+    few specs replay in full above and in test_third_party_hands."""
+    from test_models import needs
+
+    needs(path)
+    grasp = load_grasp(path, **QUIET)
+    if path.name in REFUSED:
+        with pytest.raises(SimulationError, match=REFUSED[path.name]) as info:
+            MujocoReplay(grasp)
+        assert "\n" not in str(info.value)
+        return
+    replay = MujocoReplay(grasp)
+    scale = float(np.max(np.abs(np.concatenate([grasp.model.J.T @ grasp.fc, grasp.model.G @ grasp.fc]))))
+    residual = replay.reference_residual() / scale
+    assert residual <= 1e-9 + grasp.hand_check().balance, (residual, grasp.hand_check().balance)

@@ -71,6 +71,11 @@ class MujocoReplay(ContactReplay):
                 "synergy rigidly, which MuJoCo's hand does not (its equalities are soft): model the hand as MuJoCo "
                 "applies it (stiffness.kq = \"mujoco\") or validate graspkit's model in spring mode")
         self.inputs = mujoco_inputs(grasp)
+        if self.inputs is None and grasp.model.Kq is None:
+            raise SimulationError(
+                f"mujoco mode pushes MuJoCo's hand with the chain's K_q dq_r, and the actuation {act.describe()} has "
+                "no joint stiffness K_q (MuJoCo's hand holds the whole chain; its inputs as MuJoCo inputs are not "
+                "supported for it): validate graspkit's model in contacts or spring mode")
         self._hand = grasp.forces if grasp.forces is not None else hand_forces(grasp.scene, parts=False)
         source = grasp.scene.source_data
         self.ctrl0, self.act0 = np.array(source.ctrl), np.array(source.act)
