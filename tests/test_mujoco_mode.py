@@ -130,6 +130,23 @@ def test_the_mpl_hand_closes_through_its_own_actuators_in_mujoco_mode():
         assert case.order[var] is not None and case.order[var] >= 1.8, (var, case.order[var])
 
 
+def test_an_adaptive_synergy_is_driven_through_its_tendon_actuators_ctrl():
+    """The seed hand's flexor tendon motor (a position actuator on the tendon, kp = K_t): its ctrl
+    is the chain's dsigma_r, MuJoCo's tendon, return springs and contacts do the rest, and the
+    response converges on the prediction to second order."""
+    grasp = load_grasp(MODELS / "seed_adaptive_synergy.toml", **QUIET)
+    replay = MujocoReplay(grasp)
+    motor = mujoco.mj_name2id(replay.model, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor")
+    assert replay.inputs == [motor] and replay.compared == ("fc", "u", "q", "tau")
+    cases = [c for c in unit_cases(grasp) if c[0] == "dsigma_r[0]"]
+    v = validate(grasp, mode="mujoco", replay=replay, cases=cases, amplitudes=(1e-2, 3e-3, 1e-3), workers=1)
+    case = v.cases[0]
+    assert all(case.settled) and not v.failed
+    for var in ("fc", "q", "tau"):
+        assert case.order[var] is not None and case.order[var] >= 1.9, (var, case.order[var])
+    assert max(case.relative_error["q"]) < 0.05
+
+
 def test_what_mujocos_dry_friction_holds_at_rest_is_noted(servo_pinch):
     """The linear model has no dry friction: where MuJoCo's holds part of the hand's rest, an
     input's push below it does not move the joint, and the replay says so."""
@@ -173,7 +190,6 @@ SPECS = sorted(MODELS.glob("*.toml"))
 #: the bundled specs mujoco mode cannot replay, and why (each a one-line refusal)
 REFUSED = {
     "seed_coupled_joints.toml": "ties the joints to the synergy rigidly",  # a hard synergy on rigid joints
-    "seed_adaptive_synergy.toml": "has no joint stiffness K_q",  # MuJoCo's hand holds the whole tendon chain
     # servo-only model of a hand whose J0 joints MuJoCo moves through tendons: MuJoCo's hand is not
     # stable there by its linearization
     "shadow_hand_pinch_rolling.toml": "not positive definite",

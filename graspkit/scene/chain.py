@@ -18,13 +18,13 @@ import numpy as np
 from ..errors import InputError, SceneError, SpecError
 from ..model.actuation import SOFT_SYNERGY, actuation
 from ..model.synergy import SynergyMap
-from .couplings import Coupling, mjcf_coupling, position_kps
+from .couplings import Coupling, actuated_tendons, mjcf_coupling, position_kps
 from .hand_forces import HandForces
 from .scene import Scene
 from .spec import GraspSpec
 from .user_code import call_user_code, import_user_code
 
-__all__ = ["actuation_of", "mujoco_chain", "mujoco_inputs", "acting_actuators"]
+__all__ = ["actuation_of", "mujoco_chain", "mujoco_inputs", "input_gears", "acting_actuators"]
 
 
 def actuation_of(spec: GraspSpec, scene: Scene, tau0: np.ndarray, sources: dict, notes: list,
@@ -227,16 +227,43 @@ def acting_actuators(forces: HandForces) -> list[int]:
 
 
 def mujoco_inputs(grasp) -> list[int] | None:
-    """The actuators whose inputs are the chain's reference input, in its order, where the chain
+    """The actuators whose inputs are the chain's reference input, in its order: where the chain
     is :func:`mujoco_chain`'s (``stiffness.kq = "mujoco"``, no synergy in the spec: dsigma are
-    their ctrl, or act with activation dynamics); else None."""
+    their ctrl, or act with activation dynamics), or an adaptive synergy read from the MJCF's
+    position-actuated fixed tendons (dsigma_r are the tendon actuators' ctrl over their gear,
+    :func:`input_gears`); else None."""
     spec, forces = grasp.spec, grasp.forces
-    if forces is None or spec is None or spec.actuation.parts is not None:
+    if spec is None or spec.actuation.parts is not None:
         return None
-    if grasp.model.actuation.parts != ("compliant_joints", "hard_synergy"):
+    parts = grasp.model.actuation.parts
+    if parts == ("adaptive_synergy",) and spec.actuation.R is None and spec.stiffness.kt is None:
+        return _tendon_actuators(grasp.scene)
+    if forces is None or parts != ("compliant_joints", "hard_synergy"):
         return None
     acting = acting_actuators(forces)
     return acting if len(acting) == grasp.model.sizes["sigma"] else None
+
+
+def _tendon_actuators(scene) -> list[int] | None:
+    """The position actuator of each tendon of the MJCF's adaptive synergy, in R's row order;
+    None unless each tendon has exactly one."""
+    m = scene.model
+    col = {int(j): k for k, j in enumerate(scene.hand_joints)}
+    out = []
+    for t, _, _ in actuated_tendons(m, col, ""):
+        on = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_TENDON and m.actuator_trnid[a, 0] == t]
+        if len(on) != 1:
+            return None
+        out.append(on[0])
+    return out
+
+
+def input_gears(m: mujoco.MjModel, actuators: list[int]) -> np.ndarray:
+    """ctrl per unit of the chain's input for each of :func:`mujoco_inputs`' actuators: a tendon
+    actuator's gear (its tension is kp gear^2 (ctrl / gear - L)), 1 for the others (the input is
+    their ctrl)."""
+    return np.array([float(m.actuator_gear[a, 0]) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_TENDON else 1.0
+                     for a in actuators])
 
 
 def _kq(spec, scene, sources, forces=None):

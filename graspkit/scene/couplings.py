@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import SceneError
 from ..model.synergy import SynergyMap
 
-__all__ = ["Coupling", "mjcf_coupling", "position_kps"]
+__all__ = ["Coupling", "mjcf_coupling", "position_kps", "actuated_tendons"]
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ def mjcf_coupling(m: mujoco.MjModel, hand_joints, qpos_ref, *, where: str = "") 
     ``qpos_ref`` (the model's qpos), or None; ``where`` prefixes error messages."""
     hand = [int(j) for j in hand_joints]
     col = {j: i for i, j in enumerate(hand)}
-    tendons = _actuated_tendons(m, col, where)
+    tendons = actuated_tendons(m, col, where)
     couplings = _joint_couplings(m, col, where)
     if tendons and couplings:
         raise SceneError(
@@ -80,7 +80,10 @@ def mjcf_coupling(m: mujoco.MjModel, hand_joints, qpos_ref, *, where: str = "") 
     return None
 
 
-def _actuated_tendons(m, col, where) -> list[tuple[int, np.ndarray, float]]:
+def actuated_tendons(m, col, where) -> list[tuple[int, np.ndarray, float]]:
+    """(tendon, its row of R over the hand joints ``col`` {joint: column}, its kp gear^2) for
+    every position-actuated tendon; a tendon that is not fixed, or spans a joint not in ``col``,
+    is an error naming it (``where`` prefixes it)."""
     out = []
     kps = position_kps(m, mujoco.mjtTrn.mjTRN_TENDON)
     for t in range(m.ntendon):

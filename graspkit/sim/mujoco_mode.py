@@ -16,7 +16,9 @@ The input reaches MuJoCo's hand
 
 - as MuJoCo inputs where the chain's reference input is them (``stiffness.kq = "mujoco"``
   without a synergy: dsigma are the actuators' ctrl, or their activation act where they have
-  activation dynamics; activations are held, at rest they are stationary);
+  activation dynamics; activations are held, at rest they are stationary; an adaptive synergy
+  read from the MJCF's position-actuated tendons: dsigma_r are the tendon actuators' ctrl over
+  their gear, the motor positions);
 - else as the torque the chain's reference motion exerts on joints of its stiffness, K_q dq_r,
   with dq_r from the chain's own equations at the simulated q (a soft synergy's sigma in its
   equilibrium, :mod:`graspkit.sim.network`): MuJoCo supplies the hand's restoring force,
@@ -35,7 +37,7 @@ import mujoco
 import numpy as np
 
 from ..errors import SimulationError
-from ..scene.chain import mujoco_inputs
+from ..scene.chain import input_gears, mujoco_inputs
 from ..scene.grasp import Grasp
 from ..scene.hand_forces import hand_forces
 from ..scene.hand_terms import dry_friction_rows, object_contact_rows
@@ -74,19 +76,20 @@ class MujocoReplay(ContactReplay):
         if self.inputs is None and grasp.model.Kq is None:
             raise SimulationError(
                 f"mujoco mode pushes MuJoCo's hand with the chain's K_q dq_r, and the actuation {act.describe()} has "
-                "no joint stiffness K_q (MuJoCo's hand holds the whole chain; its inputs as MuJoCo inputs are not "
-                "supported for it): validate graspkit's model in contacts or spring mode")
+                "no joint stiffness K_q, and its inputs are not MuJoCo's (they are for stiffness.kq = \"mujoco\" "
+                "without a synergy, and for an adaptive synergy read from the MJCF's tendon actuators, with no "
+                "tendon.R or stiffness.kt in the spec): validate graspkit's model in contacts or spring mode")
         self._hand = grasp.forces if grasp.forces is not None else hand_forces(grasp.scene, parts=False)
         source = grasp.scene.source_data
         self.ctrl0, self.act0 = np.array(source.ctrl), np.array(source.act)
         super().__init__(grasp, **kwargs)
         m = self.model
-        self._ctrl_in, self._act_in = [], []  # (position in dsigma, ctrl or act address)
-        for k, a in enumerate(self.inputs or ()):
+        self._ctrl_in, self._act_in = [], []  # (position in dsigma, ctrl or act address, ctrl per unit input)
+        for k, (a, gear) in enumerate(zip(self.inputs or (), input_gears(m, self.inputs or []))):
             if m.actuator_actnum[a] > 0:
-                self._act_in.append((k, int(m.actuator_actadr[a] + m.actuator_actnum[a] - 1)))
+                self._act_in.append((k, int(m.actuator_actadr[a] + m.actuator_actnum[a] - 1), gear))
             else:
-                self._ctrl_in.append((k, int(a)))
+                self._ctrl_in.append((k, int(a), gear))
         self._Kq = None if self.inputs is not None else np.asarray(grasp.model.Kq, float)
         self._push_q = None if self._Kq is None else self.network.joint_stiffness + self._Kq  # d(K_q dq_r)/dq
         #: the variables MuJoCo's run measures: a chain's own only where graspkit's push carries them
@@ -142,10 +145,10 @@ class MujocoReplay(ContactReplay):
         d = self.data
         d.ctrl[:] = self.ctrl0
         d.act[:] = self.act0  # held: stationary at rest
-        for k, a in self._ctrl_in:
-            d.ctrl[a] += dref[k]
-        for k, a in self._act_in:
-            d.act[a] += dref[k]
+        for k, a, gear in self._ctrl_in:
+            d.ctrl[a] += gear * dref[k]
+        for k, a, gear in self._act_in:
+            d.act[a] += gear * dref[k]
 
     def _residual(self, qfrc: np.ndarray) -> np.ndarray:
         d = self.data
