@@ -312,7 +312,8 @@ def cmd_optimize(args) -> int:
     base = fc0 - cf.W["fc"] @ dw
     scale = max(float(np.abs(fc0).max()) if fc0.size else 0.0, float(np.abs(dw).max()), 0.0) or 1.0
     fmax = args.fmax if args.fmax is not None else 10.0 * scale
-    result = optimize_forces(base, -cf.R["fc"], cones, fmin=args.fmin, fmax=fmax, method=args.method)
+    limits = None if grasp is None else _input_limits(grasp, cf, dw)
+    result = optimize_forces(base, -cf.R["fc"], cones, fmin=args.fmin, fmax=fmax, method=args.method, limits=limits)
     reference = model.actuation.reference
     if grasp is not None and args.rrd:
         from .io.recording import Recorder, record_forces
@@ -331,6 +332,38 @@ def cmd_optimize(args) -> int:
     return 0 if result.feasible else 1
 
 
+def _input_limits(grasp, cf, dw):
+    """The MJCF's joint ranges (q = q0 - W_q dw - R_q y) and the input actuators' ctrlranges as
+    limits on the optimization's reference input y; None where the hand has none."""
+    import numpy as np
+
+    from .quality.optimization import InputLimits
+    from .scene.ranges import input_ranges, joint_ranges
+
+    notes: list[str] = []
+    rows, lo, hi, names = [], [], [], []
+    joints = joint_ranges(grasp, grasp.scene.qpos_ref, notes)
+    if joints is not None:
+        load = cf.W["q"] @ dw
+        for i, k in enumerate(joints.index):
+            rows.append(-cf.R["q"][k])
+            lo.append(joints.lo[i] - joints.value0[i] + load[k])
+            hi.append(joints.hi[i] - joints.value0[i] + load[k])
+            names.append(joints.names[i])
+    inputs = input_ranges(grasp, notes)
+    if inputs is not None:
+        for i, k in enumerate(inputs.index):
+            row = np.zeros(cf.R["fc"].shape[1])
+            row[k] = inputs.gain[i]
+            rows.append(row)
+            lo.append(inputs.lo[i] - inputs.value0[i])
+            hi.append(inputs.hi[i] - inputs.value0[i])
+            names.append(inputs.names[i])
+    for n in notes:
+        progress(n)
+    return None if not rows else InputLimits(np.array(rows), np.array(lo), np.array(hi), tuple(names))
+
+
 def optimum_report(result, reference: str, dw) -> str:
     import numpy as np
 
@@ -341,6 +374,8 @@ def optimum_report(result, reference: str, dw) -> str:
     for i, (a, b, n) in enumerate(zip(result.margins_before, result.margins, result.normal_forces)):
         lines.append(f"  {i:7d}  {a:13.6g}  {b:12.6g}  {n:16.6g}")
     lines.append("  feasible: every contact inside its cone" if result.feasible else f"  NOT FEASIBLE: {result.note}")
+    if result.feasible and result.note:
+        lines.append(f"  note: {result.note}")
     if result.kkt_residual is not None:
         lines.append(f"  KKT residual {result.kkt_residual:.1e}")
     if result.cost is not None:

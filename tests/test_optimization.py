@@ -1,5 +1,6 @@
 """Contact-force optimization: the SOCP optimum by its KKT conditions and by concavity, against
-the barrier method; SynGrasp's SGVcost against its formula written out here; infeasible loads."""
+the barrier method; SynGrasp's SGVcost against its formula written out here; infeasible loads; limits on the inputs
+(the hand's ranges) kept by the socp method, an optimum outside them refused by the barrier one."""
 
 import json
 from pathlib import Path
@@ -11,7 +12,7 @@ from test_manifold import grasp_of
 from graspkit import assemble_fgm, canonical_form
 from graspkit.cli import main
 from graspkit.errors import InputError
-from graspkit.quality.optimization import optimize_forces, vcost
+from graspkit.quality.optimization import InputLimits, optimize_forces, vcost
 
 pytest.importorskip("cvxpy", reason="the socp method needs the optimize extra (cvxpy)")
 MODELS = Path(__file__).resolve().parents[1] / "models"
@@ -117,3 +118,24 @@ def test_optimize_command(tmp_path, capsys):
     assert main(["optimize", str(npz), "--mu", "0.5", "--json"]) == 0  # no preload in a matrix file: squeeze from 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["feasible"] and np.all(np.array(doc["margins"]) > 0)
+
+
+def test_limits_on_the_inputs_are_kept_and_an_optimum_outside_them_is_refused():
+    """The seed synergy grasp's one input, limited to half of its optimum: the smallest margin is
+    concave in it, so the limited optimum sits on the limit, with less margin, and its KKT
+    residual (the limit among the constraints) certifies it; a limit wider than the optimum
+    changes nothing; the barrier method's optimum outside the limit is refused."""
+    grasp, fc0, E, cones = _problem("seed_power_grasp_synergy.toml")
+    fmax = 10.0 * float(np.abs(fc0).max())
+    free = optimize_forces(fc0, E, cones, fmax=fmax)
+    bound = 0.5 * abs(float(free.y[0]))
+    limits = InputLimits(np.ones((1, 1)), np.array([-bound]), np.array([bound]), ("joint x",))
+    held = optimize_forces(fc0, E, cones, fmax=fmax, limits=limits)
+    assert held.feasible and abs(abs(held.y[0]) - bound) < 1e-6 * bound
+    assert float(np.min(held.margins)) < float(np.min(free.margins)) - 1e-6  # the limit costs margin
+    assert held.kkt_residual < 1e-6 and "at the end of a range: joint x" in held.note
+    wide = InputLimits(np.ones((1, 1)), np.array([-10 * bound]), np.array([10 * bound]), ("joint x",))
+    same = optimize_forces(fc0, E, cones, fmax=fmax, limits=wide)
+    assert same.note is None and np.allclose(same.y, free.y, rtol=1e-6)
+    barrier = optimize_forces(fc0, E, cones, fmax=fmax, limits=limits, method="barrier")
+    assert abs(barrier.y[0]) > bound and not barrier.feasible and "leaves the hand's ranges: joint x" in barrier.note

@@ -9,6 +9,11 @@
   reference's canonical form and the friction cone written out in this test.
 - Squeezing the synergy grasp up to a friction margin stops on it; the Shadow hand holds 3x the
   ball's weight.
+- The path does not depend on how it is walked: two slide fingers pinching a box under a load
+  along their common tangent slip where the closed form says (the box translates, the contact
+  forces follow exactly linearly) to 1e-9 of the path at every step count from 5 to 100; the
+  seed synergy grasp ends in the same point at 10, 20 and 40 steps; no step is larger than its
+  bounds, and a path stops on the joint range it reaches, naming the joint.
 """
 
 import json
@@ -24,9 +29,11 @@ from graspkit.cli import main
 from graspkit.errors import InputError
 from graspkit.sim.manifold import Manifold
 from graspkit.sim.springs import SpringReplay
-from graspkit.sim.steering import ForcePattern, FrictionMargin, LoadPath, ObjectMotion, goal_of, steer
+from graspkit.sim.continuation import Bounds
+from graspkit.sim.steering import ForcePattern, FrictionMargin, LoadPath, ObjectMotion, default_bounds, goal_of, steer
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
+SCENES = Path(__file__).resolve().parents[1] / "tests" / "scenes"
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +90,7 @@ def test_loading_until_a_contact_slips_stops_on_the_cone(full):
     """The stop is where a spring-mode simulation of the same inputs puts the slipping contact
     on its cone (by this test's formula); a first-order computation by hand from the reference's
     canonical form lands within the model's non-linearity (the preload terms change as the
-    forces do: 2.6% here)."""
+    forces do: 5.1% here, with the input directions that do not move the object pinned)."""
     grasp = full.grasp
     assert grasp.spec.contacts.frames == "world" and all(c.model == "planar_hard_finger" for c in grasp.contacts)
     mu = grasp.contacts[0].friction[0]
@@ -99,9 +106,9 @@ def test_loading_until_a_contact_slips_stops_on_the_cone(full):
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if np.all(_hand_margin(grasp.fc + mid * dfc, grasp, mu) > 0) else (lo, mid)
-    assert abs(end.s - lo) < 0.05 * lo
+    assert abs(end.s - lo) < 0.06 * lo
     slipping = int(np.argmin(_hand_margin(grasp.fc + lo * dfc, grasp, mu)))
-    assert f"contact {slipping} " in path.stopped and f"{100 * end.s:.1f}%" in path.stopped
+    assert f"contact {slipping} " in path.stopped and f"{100 * end.s:.4g}%" in path.stopped
     # the stop point, simulated: the slipping contact on its cone, the others inside theirs
     sim = SpringReplay(grasp).run(dw=end.inputs["w"], dref=end.inputs[full.reference])
     margins = _hand_margin(grasp.fc + sim.outputs["fc"], grasp, mu)
@@ -162,3 +169,83 @@ def test_steer_command(tmp_path, capsys):
     assert "slips at" in capsys.readouterr().out
     assert main(["steer", spec, "--load", "2"]) == 2
     assert "no external load" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def slide_pinch():
+    from graspkit.scene.grasp import load_grasp
+
+    return Manifold(load_grasp(SCENES / "slide_pinch.toml", progress=lambda s: None))
+
+
+@pytest.mark.parametrize("steps", [5, 6, 7, 10, 13, 20, 33, 50, 77, 100])
+def test_the_first_slip_of_a_slide_pinch_is_where_its_closed_form_puts_it_at_any_step_count(slide_pinch, steps):
+    """Preload (+-1, 0, 0.1) N on each pad (world axes), friction 0.5, a load dw = (0, 0, -1) N:
+    the box translates along z, nothing turns, each contact takes half the load, so its
+    tangential force is 0.1 + s / 2 and it slips at 0.1 + s / 2 = 0.5 x 1, s = 0.8."""
+    fn, ft, mu, load = 1.0, 0.1, 0.5, 1.0
+    exact = (mu * fn - ft) / (load / 2)
+    path = steer(slide_pinch, LoadPath([0, 0, -load, 0, 0, 0]), steps=steps)
+    end = path.points[-1]
+    assert not path.reached and "slips at 80%" in path.stopped
+    assert abs(end.s - exact) < 1e-9
+    fc = slide_pinch.fc0 + end.values["fc"]
+    assert np.allclose(fc, [fn, 0, ft + exact * load / 2, 0, -fn, 0, ft + exact * load / 2, 0], atol=1e-9)
+    assert "object held in the 1 of its 6 directions" in path.held  # x: the fingers move it there
+
+
+@pytest.mark.parametrize("goal", ["margin", "load"])
+def test_the_seed_synergy_grasp_ends_in_the_same_point_at_10_20_and_40_steps(synergy, goal):
+    def make():
+        if goal == "margin":
+            return FrictionMargin(2.5, synergy.grasp.friction_cones(), synergy.fc0)
+        return LoadPath([3.0, 0.0, 0.0])
+
+    ends = [steer(synergy, make(), steps=n).points[-1] for n in (10, 20, 40)]
+    for e in ends[1:]:
+        assert abs(e.s - ends[0].s) < 1e-9
+        for var in ("u", "q", "fc", "sigma_r"):
+            assert np.allclose(e.values[var], ends[0].values[var], rtol=1e-9, atol=1e-9), var
+
+
+def test_no_step_is_larger_than_its_bounds_and_the_end_does_not_move(full):
+    small = Bounds(inputs=0.004, rotation=0.003, translation=0.002)
+    goal = ObjectMotion([0.0, 0.0, 0.2])
+    fine, coarse = steer(full, goal, bounds=small), steer(full, goal, steps=5)
+    assert fine.reached and coarse.reached and len(fine.points) > 60
+    for a, b in zip(fine.points, fine.points[1:]):
+        assert np.max(np.abs(b.inputs[full.reference] - a.inputs[full.reference])) <= small.inputs * (1 + 1e-12)
+        assert np.max(np.abs(b.values["q"] - a.values["q"])) <= small.rotation * (1 + 1e-12)  # hinge joints
+        assert np.max(np.abs(b.values["u"][2] - a.values["u"][2])) <= small.rotation * (1 + 1e-12)
+        assert np.max(np.abs(b.values["u"][:2] - a.values["u"][:2])) <= small.translation * (1 + 1e-12)
+    for var in ("u", "q", "fc", full.reference):
+        assert np.allclose(fine.points[-1].values[var], coarse.points[-1].values[var], atol=1e-9), var
+    default = default_bounds(full)
+    assert default.inputs == 0.05 and default.rotation == 0.05
+
+
+def test_a_path_stops_on_the_joint_range_it_reaches_naming_the_joint():
+    """The tripod under a sideways load: its weak second synergy holds the ball in place until
+    a finger's base joint reaches its range."""
+    manifold = Manifold(grasp_of(MODELS / "tripod_hand.toml"))
+    path = steer(manifold, LoadPath([0.5, 0, 0, 0, 0, 0]))
+    assert not path.reached and "reaches the lower end of its range" in path.stopped
+    name = path.stopped.split("joint ")[1].split(" ")[0]
+    m = manifold.model
+    j = m.joint(name).id
+    k = list(manifold.grasp.scene.hand_joints).index(j)
+    q = manifold.qpos_ref[manifold.hand_qpos][k] + path.points[-1].values["q"][k]
+    assert abs(q - m.jnt_range[j][0]) < 1e-9
+
+
+def test_a_path_stops_on_an_input_actuators_ctrlrange(tmp_path):
+    """The servo pinch modelled as MuJoCo applies it (its servos' ctrl are the inputs), with a
+    ctrlrange 0.5 mm above the reference ctrl: squeezing harder stops where the ctrl reaches it."""
+    from graspkit.scene.grasp import load_grasp
+
+    (tmp_path / "pinch.xml").write_text((SCENES / "pinch.xml").read_text().replace('kp="500"/>', 'kp="500" ctrlrange="0 0.0205"/>'))
+    (tmp_path / "pinch.toml").write_text((SCENES / "pinch.toml").read_text().replace("ks = 100.0", 'kq = "mujoco"'))
+    manifold = Manifold(load_grasp(tmp_path / "pinch.toml", progress=lambda s: None))
+    path = steer(manifold, ForcePattern(2 * manifold.fc0, manifold.fc0))
+    assert not path.reached and "_servo's ctrl reaches the upper end of its ctrlrange [0, 0.0205]" in path.stopped
+    assert abs(0.02 + float(np.max(path.points[-1].inputs[manifold.reference])) - 0.0205) < 1e-12

@@ -34,7 +34,7 @@ import scipy.optimize
 
 from ..errors import GraspkitError, InputError
 
-__all__ = ["ForceOptimum", "optimize_forces", "vcost", "METHODS"]
+__all__ = ["ForceOptimum", "InputLimits", "optimize_forces", "vcost", "METHODS"]
 
 METHODS = ("socp", "barrier")
 
@@ -105,11 +105,33 @@ def vcost(w, y, pG, E, n, mu: float, fmin: float, fmax: float, k: float) -> floa
     return total
 
 
+@dataclass(frozen=True)
+class InputLimits:
+    """Linear limits ``lo <= A y <= hi`` on the reference input y (rows: the MJCF's joint ranges
+    and ctrlranges through the canonical form), ``names`` one per row."""
+
+    A: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    names: tuple[str, ...]
+
+    def violated(self, y: np.ndarray, tol: float = 1e-9) -> list[str]:
+        v = self.A @ y
+        return [f"{n} at {x:.6g} outside [{a:.6g}, {b:.6g}] (as deviations)" for n, x, a, b in
+                zip(self.names, v, self.lo, self.hi) if x < a - tol * max(1.0, abs(a)) or x > b + tol * max(1.0, abs(b))]
+
+    def active(self, y: np.ndarray, tol: float = 1e-7) -> list[str]:
+        v = self.A @ y
+        return [n for n, x, a, b in zip(self.names, v, self.lo, self.hi) if min(x - a, b - x) <= tol * max(1.0, b - a)]
+
+
 def optimize_forces(fc_base: np.ndarray, E: np.ndarray, cones, *, fmin: float = 0.0, fmax: float,
-                    method: str = "socp", k: float = 0.01) -> ForceOptimum:
+                    method: str = "socp", k: float = 0.01, limits: InputLimits | None = None) -> ForceOptimum:
     """The reference input y that keeps the contact forces ``fc_base + E y`` furthest inside
     their ``cones`` (see the module doc). ``E`` is (c, #ref): -R_f of the canonical form. Inputs
-    that change no contact force stay zero (the optimum of least norm)."""
+    that change no contact force stay zero (the optimum of least norm). ``limits`` keep y within
+    the hand's ranges: the socp method as constraints, the barrier method (SynGrasp's cost has
+    none) by refusing an optimum outside them."""
     if method not in METHODS:
         raise InputError(f"method {method!r} is unknown; expected one of {', '.join(METHODS)}")
     if not (np.isfinite(fmin) and np.isfinite(fmax) and 0 <= fmin < fmax):
@@ -120,8 +142,9 @@ def optimize_forces(fc_base: np.ndarray, E: np.ndarray, cones, *, fmin: float = 
     _, sv, vt = np.linalg.svd(E, full_matrices=False)
     V = vt[sv > 1e-9 * max(float(sv[0]) if sv.size else 0.0, 1e-300)].T
     Ez = E @ V
+    bounds = None if limits is None else (limits.A @ V, limits.lo, limits.hi)
     if method == "socp":
-        z, t, kkt = _socp(fb, Ez, con, fmin, fmax)
+        z, t, kkt = _socp(fb, Ez, con, fmin, fmax, bounds)
         cost = None
     else:
         z, cost = _barrier(fb, Ez, con, fmin, fmax, k)
@@ -131,13 +154,22 @@ def optimize_forces(fc_base: np.ndarray, E: np.ndarray, cones, *, fmin: float = 
     margins, before = cones.margins(fc), cones.margins(fb)
     fn = np.array([float(N @ fc) for N in con.N])
     feasible = bool(np.all(margins > 0) and np.all(fn >= fmin - 1e-9 * fmax) and np.all(fn <= fmax * (1 + 1e-9)))
+    outside = [] if limits is None else limits.violated(y)
     note = None if feasible else (
-        f"no internal force keeps every contact inside its cone within [{fmin:g}, {fmax:g}] N: the best smallest "
-        f"margin is {float(np.min(margins)):.4g} N (contact {int(np.argmin(margins))})")
+        f"no internal force keeps every contact inside its cone within [{fmin:g}, {fmax:g}] N"
+        + (" and the hand within its ranges" if limits is not None else "")
+        + f": the best smallest margin is {float(np.min(margins)):.4g} N (contact {int(np.argmin(margins))})")
+    if outside:
+        feasible = False
+        note = (f"the optimum leaves the hand's ranges: {'; '.join(outside[:3])}"
+                + (f" and {len(outside) - 3} more" if len(outside) > 3 else "")
+                + ("; the socp method keeps the inputs within them" if method == "barrier" else ""))
+    elif feasible and limits is not None and limits.active(y):
+        note = f"at the optimum the hand is at the end of a range: {', '.join(limits.active(y))}"
     return ForceOptimum(method, y, fc, fb, before, margins, fn, feasible, fmin, fmax, kkt, cost, note)
 
 
-def _socp(fb, E, con: _Contacts, fmin, fmax):
+def _socp(fb, E, con: _Contacts, fmin, fmax, bounds=None):
     try:
         import cvxpy as cp
     except ModuleNotFoundError:
@@ -147,6 +179,8 @@ def _socp(fb, E, con: _Contacts, fmin, fmax):
     constraints = []
     for N, A in zip(con.N, con.A):
         constraints += [cp.norm(A @ fc) <= N @ fc - t, N @ fc >= fmin, N @ fc <= fmax]
+    if bounds is not None and bounds[0].size:
+        constraints += [bounds[0] @ y >= bounds[1], bounds[0] @ y <= bounds[2]]
     problem = cp.Problem(cp.Maximize(t), constraints)
     try:
         problem.solve(solver=cp.CLARABEL)
@@ -157,13 +191,13 @@ def _socp(fb, E, con: _Contacts, fmin, fmax):
     if problem.status not in ("optimal", "optimal_inaccurate"):
         raise GraspkitError(f"the SOCP solver stopped with status {problem.status!r}")
     yv = np.asarray(y.value, float).ravel()
-    return yv, float(t.value), kkt_residual(fb, E, con, fmin, fmax, yv, float(t.value))
+    return yv, float(t.value), kkt_residual(fb, E, con, fmin, fmax, yv, float(t.value), bounds=bounds)
 
 
-def kkt_residual(fb, E, con: _Contacts, fmin, fmax, y, t, *, active: float = 1e-7) -> float:
+def kkt_residual(fb, E, con: _Contacts, fmin, fmax, y, t, *, active: float = 1e-7, bounds=None) -> float:
     """The KKT residual of max t at (y, t): |grad(-t) + sum lambda_i grad g_i| (lambda >= 0 on
     the active constraints g_i >= -active, by NNLS) plus the largest violation, relative to the
-    problem's force scale."""
+    problem's force scale; ``bounds`` (A, lo, hi): the limits lo <= A y <= hi among them."""
     fc = fb + E @ y
     scale = max(float(np.abs(fc).max()), fmax, 1e-300)
     grads, values = [], []
@@ -177,15 +211,22 @@ def kkt_residual(fb, E, con: _Contacts, fmin, fmax, y, t, *, active: float = 1e-
         values.append(fmin - float(N @ fc))
         grads.append(np.concatenate([E.T @ N, [0.0]]))
         values.append(float(N @ fc) - fmax)
-    grads, values = np.array(grads), np.array(values)
+    scales = [scale] * len(values)
+    if bounds is not None:
+        for row, lo, hi in zip(*bounds):
+            v = float(row @ y)
+            grads += [np.concatenate([-row, [0.0]]), np.concatenate([row, [0.0]])]
+            values += [lo - v, v - hi]
+            scales += [max(1.0, hi - lo)] * 2
+    grads, values, scales = np.array(grads), np.array(values), np.array(scales)
     objective = np.zeros(E.shape[1] + 1)
     objective[-1] = -1.0
-    act = values >= -active * scale
+    act = values >= -active * scales
     if np.any(act):
         lam, resid = scipy.optimize.nnls(grads[act].T, -objective)
     else:
         resid = float(np.linalg.norm(objective))
-    return float(resid + max(0.0, float(values.max())) / scale)
+    return float(resid + max(0.0, float((values / scales).max())))
 
 
 def _barrier(fb, E, con: _Contacts, fmin, fmax, k):

@@ -45,7 +45,7 @@ from ..errors import InputError, SimulationError
 from ..scene.grasp import Grasp
 from .forces import SpringForces, refuse_rolling
 
-__all__ = ["Manifold", "Equilibrium", "EquilibriumError", "solve_equilibrium"]
+__all__ = ["Manifold", "Equilibrium", "EquilibriumError", "solve_equilibrium", "rounding_floor"]
 
 CORE = ("object_equilibrium", "hand_equilibrium", "contact_law")
 #: variables in which F is affine at a fixed configuration (their Jacobian columns are exact
@@ -114,6 +114,7 @@ class Manifold:
         #: (LU, pivots, reciprocal condition) of Phi_d*, the Jacobian at the reference
         self.reference_factor = _factor(fgm.matrix[:, fgm.cols.indices(list(self.dependent.names))])
         self.steps = self._steps()
+        self._reference_residual = None
 
     # --- the function -------------------------------------------------------------------------
     def full(self, x: np.ndarray, dw, dr) -> np.ndarray:
@@ -233,6 +234,13 @@ class Manifold:
         response = self.canonical.response({"w": np.asarray(dw, float), self.reference: np.asarray(dr, float)})
         return np.concatenate([response[n] for n in self.dependent.names])
 
+    @property
+    def reference_residual_value(self) -> float:
+        """:meth:`reference_residual`, computed once."""
+        if self._reference_residual is None:
+            self._reference_residual = self.reference_residual()
+        return self._reference_residual
+
     def reference_residual(self) -> float:
         """The relative residual at the reference: zero to rounding for an exact equilibrium."""
         zero_w, zero_r = np.zeros_like(self.w0), np.zeros(self.fgm.cols.sizes[self.fgm.cols.names.index(self.reference)])
@@ -242,6 +250,13 @@ class Manifold:
     @property
     def nref(self) -> int:
         return self.fgm.cols.sizes[self.fgm.cols.names.index(self.reference)]
+
+
+def rounding_floor(jacobian_max: float, z: np.ndarray) -> float:
+    """The relative residual below which Newton's method cannot go at ``z``: the rounding of
+    evaluating a residual of scale 1 whose largest linear term is ``jacobian_max`` |z|."""
+    size = float(np.max(np.abs(z), initial=0.0))
+    return 64.0 * np.finfo(float).eps * (1.0 + jacobian_max * size)
 
 
 def _factor(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -286,8 +301,10 @@ def solve_equilibrium(grasp: Grasp | Manifold, *, w=None, reference=None, guess=
     lu, jacobians = (mf.reference_factor if jacobian is None else _factor(jacobian)), 0
     f = mf.residual(x, dw, dr)
     norm = float(np.max(np.abs(f)))
+    jmax = float(np.max(np.abs(mf.fgm.matrix), initial=0.0)) / scale
     for it in range(max_iter + 1):
-        if norm <= tol * scale:
+        floor = max(tol, rounding_floor(jmax, x), 4.0 * mf.reference_residual_value)
+        if norm <= floor * scale:
             values = mf.fgm.cols.split(mf.full(x, dw, dr))
             outside = None if cones is None else cones.violation(mf.fc0 + values["fc"])
             if outside is not None:
@@ -315,6 +332,9 @@ def solve_equilibrium(grasp: Grasp | Manifold, *, w=None, reference=None, guess=
         slow = not accepted or n_trial > 0.25 * norm
         if accepted:
             x, f, norm = trial, f_trial, n_trial
+        if not accepted and jacobians and norm <= 1e3 * floor * scale:
+            tol = norm / scale  # no descent left with a fresh Jacobian: the residual is its evaluation's rounding
+            continue
         if slow:  # the Jacobian in use no longer fits: re-evaluate it at the current point
             lu = _factor(mf.jacobian(x, dw, dr, f))
             jacobians += 1
@@ -325,4 +345,6 @@ def solve_equilibrium(grasp: Grasp | Manifold, *, w=None, reference=None, guess=
                     "inputs lead to a point where (dq, dw) no longer parametrize the manifold")
     raise EquilibriumError(
         f"Newton's method did not converge in {max_iter} iterations: relative residual {norm / scale:.2e} against the "
-        f"tolerance {tol:g}")
+        f"tolerance {max(tol, rounding_floor(jmax, x)):.1e} (the larger of the one asked and the residual's rounding "
+        "here): the inputs are too far from where Newton's method starts; approach them in steps (graspkit steer) or "
+        "allow more iterations")

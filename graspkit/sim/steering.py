@@ -1,22 +1,15 @@
 """Steering a grasp along its equilibrium manifold (Sec. 5 of the paper, after its ref. [18]).
 
 Where Phi_d is invertible, the inputs (dw and the chain's reference input dr) parametrize the
-manifold of eq. (27) locally. A steered path is a sequence of its points, s = 0 (the reference)
-to s = 1, found by predictor-corrector continuation:
-
-1. at the current point the manifold's Jacobian gives the local canonical form,
-   dx = -Phi_i(x) d(dw, dr), i.e. the current W and R blocks of eq. (19);
-2. the goal (:class:`ObjectMotion`, :class:`FrictionMargin`, :class:`ForcePattern`,
-   :class:`LoadPath`) chooses the input increment that takes its quantity to its value at
-   s + ds through those blocks;
-3. the tangent is the predictor, Newton's method (:func:`graspkit.sim.manifold.solve_equilibrium`,
-   started with the current Jacobian) the corrector; the step halves when Newton struggles
-   and grows back when it is easy; at s = 1 the same increments polish the end point until
-   the goal holds to 1e-9 of its size.
-
-Every point is checked against the contacts' friction cones (:mod:`graspkit.model.friction`):
-where a contact would slip or detach, the path stops at the cone's boundary (found by
-bisection of the last step) and says which contact, and at what fraction of the path.
+manifold of eq. (27) locally. A goal (:class:`ObjectMotion`, :class:`FrictionMargin`,
+:class:`ForcePattern`, :class:`LoadPath`) is a homotopy from the reference (s = 0) to the goal
+(s = 1): equations that, with the manifold's, fix one point for every s, chosen once at the
+reference from its canonical form (eq. 19): which directions of the object or of the contact
+forces the inputs reach (by the analysis' rank tolerance), and what the other input directions
+hold. The path is the same however it is walked (:mod:`graspkit.sim.continuation`): ``steps``
+sets the largest step, each step stays within its bounds in the inputs and in the motion it
+causes, and the first friction cone, joint range or ctrlrange the path reaches
+(:mod:`graspkit.sim.path_limits`) is located on it by root finding, to 1e-12 of s.
 """
 
 from __future__ import annotations
@@ -26,14 +19,16 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 import scipy.optimize
 
+from ..algebra.linalg import DEFAULT_RTOL
 from ..errors import InputError
-from .manifold import EquilibriumError, Manifold, solve_equilibrium
+from .continuation import Bounds, Homotopy, PathError, PathState, Tracer
+from .manifold import Manifold
+from .path_limits import PathLimits
 
-__all__ = ["PathPoint", "SteeredPath", "Local", "ObjectMotion", "FrictionMargin", "ForcePattern", "LoadPath", "goal_of",
-           "steer"]
+__all__ = ["PathPoint", "SteeredPath", "ObjectMotion", "FrictionMargin", "ForcePattern", "LoadPath", "goal_of",
+           "steer", "default_bounds"]
 
 
 @dataclass(frozen=True)
@@ -69,14 +64,19 @@ class SteeredPath:
     fc0: np.ndarray = field(repr=False)
     q0: np.ndarray = field(repr=False)
     wall_time: float = 0.0
+    held: str = ""  # what the path holds besides its goal (e.g. "object held in 2 of its 6 directions ...")
+    bounds: Bounds | None = None
+    notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
-        return {"goal": self.goal, "reached": self.reached, "stopped": self.stopped, "reference_input": self.reference,
-                "wall_time": self.wall_time, "path": [p.to_dict(self.fc0, self.q0) for p in self.points]}
+        bounds = None if self.bounds is None else dict(vars(self.bounds))
+        return {"goal": self.goal, "held": self.held, "reached": self.reached, "stopped": self.stopped,
+                "reference_input": self.reference, "wall_time": self.wall_time, "step_bounds": bounds,
+                "notes": list(self.notes), "path": [p.to_dict(self.fc0, self.q0) for p in self.points]}
 
     def report(self) -> str:
         end = self.points[-1]
-        lines = [f"steering: {self.goal}",
+        lines = [f"steering: {self.goal}" + (f" ({self.held})" if self.held else ""),
                  f"{'reached' if self.reached else 'not reached'} in {len(self.points) - 1} steps"
                  + (f"; stopped: {self.stopped}" if self.stopped else ""),
                  f"end point (s = {end.s:.4g}): relative residual {end.residual:.1e}, cond {end.cond:.3g}"]
@@ -85,98 +85,127 @@ class SteeredPath:
         lines.append(f"  du       = {np.array2string(end.values['u'], precision=6, max_line_width=100)}")
         lines.append(f"  fc       = {np.array2string(self.fc0 + end.values['fc'], precision=6, max_line_width=100)}")
         lines.append(f"  margins  = {np.array2string(end.margins, precision=6, max_line_width=100)} [N]")
+        lines.extend(f"note: {n}" for n in self.notes)
         return "\n".join(lines)
 
 
-@dataclass(frozen=True)
-class Local:
-    """The canonical form at a point: d(v) = -(W[v] ddw + R[v] ddr) for every dependent v;
-    ``jacobian`` is dF/dx there (the corrector's first Jacobian)."""
-
-    W: dict
-    R: dict
-    jacobian: np.ndarray
+def _rank_tolerance(mf) -> float:
+    """The analysis' rank tolerance of the canonical form's maps (as its report prints them)."""
+    phi = mf.canonical.phi_i
+    return DEFAULT_RTOL * max(float(np.max(np.abs(phi), initial=0.0)), 1.0)
 
 
-@dataclass
-class _Point:
-    s: float
-    x: np.ndarray
-    dw: np.ndarray
-    dr: np.ndarray
-    values: dict
-    residual: float
-    cond: float
+def _split(A: np.ndarray, zero: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(U_r, V_r, V_free) of A's SVD: the r output directions A reaches above ``zero``, the
+    input directions that reach them, and the input directions that do not."""
+    if A.size == 0:
+        return np.zeros((A.shape[0], 0)), np.zeros((A.shape[1], 0)), np.eye(A.shape[1])
+    U, S, Vt = np.linalg.svd(A)
+    r = int(np.sum(S > zero))
+    return U[:, :r], Vt[:r].T, Vt[r:].T
 
 
-def local_form(mf: Manifold, p: _Point) -> Local:
-    jx = mf.jacobian(p.x, p.dw, p.dr)
-    phi = scipy.linalg.solve(jx, mf.input_jacobian(p.x, p.dw, p.dr))
-    nw, dep = p.dw.size, mf.dependent
-    return Local({n: phi[dep.slice(n), :nw] for n in dep.names}, {n: phi[dep.slice(n), nw:] for n in dep.names}, jx)
+def _rest(A_free: np.ndarray, zero: float) -> tuple[np.ndarray, np.ndarray]:
+    """For the input directions a goal does not use (A_free: what they move, per their
+    coordinates): the directions of that variable to hold at zero, and the coordinates that move
+    nothing (pinned at zero themselves)."""
+    U, _, N = _split(A_free, zero)
+    return U, N
 
 
-def _constrained(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, float]:
-    """x with A x = b in the least-squares sense, and among those C x closest to d; returns
-    (x, ||A x - b|| / max(||b||, tiny))."""
-    x0, *_ = np.linalg.lstsq(A, b, rcond=1e-6)
-    miss = float(np.linalg.norm(A @ x0 - b)) / max(float(np.linalg.norm(b)), 1e-300)
-    N = scipy.linalg.null_space(A, rcond=1e-6) if A.size else np.eye(A.shape[1])
-    if N.size and C.size:
-        z, *_ = np.linalg.lstsq(C @ N, d - C @ x0, rcond=1e-6)
-        x0 = x0 + N @ z
-    return x0, miss
+class _Goal:
+    """A goal: its :meth:`homotopy` at the reference (a :class:`~graspkit.sim.continuation.Homotopy`),
+    its ``description`` and :meth:`error` (how far a path point is from the goal at s)."""
+
+    description = ""
+
+    def refusal(self, mf) -> str | None:
+        return None
 
 
-class ObjectMotion:
+class ObjectMotion(_Goal):
     """Move the object by ``target`` (#u: the virtual chain's values, e.g. (0, 0, 0.2) for a
-    planar rotation of 0.2 rad) with the external wrench held, through the chain's inputs; among
-    the inputs that do it, those that bring the contact forces back to the preload (the
-    kinematic grasp displacements of a fully actuated hand)."""
+    planar rotation of 0.2 rad) with the external wrench held, through the chain's inputs: u =
+    s target in every direction the inputs move the object; the inputs that do not move it keep
+    the contact forces they change at the preload (the kinematic grasp displacements of a fully
+    actuated hand)."""
 
     def __init__(self, target):
         self.target = np.asarray(target, dtype=float)
+        if not np.all(np.isfinite(self.target)):
+            raise InputError(f"the object motion target has non-finite entries: {self.target.tolist()}")
         if not np.any(self.target):
             raise InputError("the object motion target is zero: nothing to steer")
-        self.description = f"object motion du = {self.target.tolist()} (wrench held)"
+        self.description = f"object motion du = {self.target.tolist()}"
 
-    def increment(self, local: Local, p: _Point, s_next: float):
-        b = s_next * self.target - p.values["u"]
-        dr, miss = _constrained(local.R["u"], -b, local.R["fc"], p.values["fc"])
-        if miss > 1e-6 and np.linalg.norm(b) > 1e-12 * np.linalg.norm(self.target):
-            return None, f"the chain's inputs cannot move the object along the target (R_u misses {miss:.1%} of the step)"
-        return (np.zeros_like(p.dw), dr), None
+    def _parts(self, mf):
+        zero = _rank_tolerance(mf)
+        R = mf.canonical.R
+        Ur, _, Vf = _split(R["u"], zero)
+        miss = float(np.linalg.norm(self.target - Ur @ (Ur.T @ self.target)) / np.linalg.norm(self.target))
+        return zero, R, Ur, Vf, miss
 
-    def error(self, p: _Point, s: float) -> float:
+    def refusal(self, mf):
+        *_, miss = self._parts(mf)
+        if miss > 1e-6:
+            return f"the chain's inputs cannot move the object along the target (R_u misses {miss:.1%} of it)"
+        return None
+
+    def homotopy(self, mf) -> Homotopy:
+        zero, R, Ur, Vf, _ = self._parts(mf)
+        P, N = _rest(R["fc"] @ Vf, zero)
+        N = Vf @ N
+        size, fsize = float(np.linalg.norm(self.target)), max(float(np.max(np.abs(mf.fc0), initial=0.0)), 1e-300)
+        target = self.target
+
+        def g(v, a, s):
+            return np.concatenate([Ur.T @ (v["u"] - s * target) / size, P.T @ v["fc"] / fsize, N.T @ a])
+
+        n_u = Ur.shape[0]
+        free = "" if Ur.shape[1] == n_u else f"; the object's {n_u - Ur.shape[1]} other direction(s) follow"
+        return Homotopy(np.eye(mf.nref), np.zeros_like(mf.w0), g, "wrench held" + free)
+
+    def error(self, p, s: float) -> float:
         return float(np.linalg.norm(p.values["u"] - s * self.target) / np.linalg.norm(self.target))
 
 
-class ForcePattern:
+class ForcePattern(_Goal):
     """Move the contact forces toward ``target`` (c,: absolute, by the hand on the object, in fc
-    order) through the controllable internal forces (dw = 0); among the inputs that do it, those
-    that keep the object where it is (a pure squeeze where there is one)."""
+    order) through the controllable internal forces (dw = 0): fc = fc0 + s (target - fc0) in
+    every direction the inputs change them; the inputs that do not change them keep the object
+    where it is (a pure squeeze where there is one)."""
 
     def __init__(self, target, fc0):
         self.target, self.fc0 = np.asarray(target, dtype=float), np.asarray(fc0, dtype=float)
         if self.target.shape != self.fc0.shape:
             raise InputError(f"the force pattern has {self.target.size} entries; expected c = {self.fc0.size}")
+        if not np.all(np.isfinite(self.target)):
+            raise InputError(f"the force pattern has non-finite entries: {self.target.tolist()}")
         self.size = max(float(np.linalg.norm(self.target - self.fc0)), 1e-300)
         self.description = f"contact forces toward {np.round(self.target, 6).tolist()} (internal forces)"
 
-    def increment(self, local: Local, p: _Point, s_next: float):
-        b = self.fc0 + s_next * (self.target - self.fc0) - (self.fc0 + p.values["fc"])
-        dr, _ = _constrained(local.R["fc"], -b, local.R["u"], p.values["u"])  # then the object back in place
-        return (np.zeros_like(p.dw), dr), None
+    def homotopy(self, mf) -> Homotopy:
+        zero = _rank_tolerance(mf)
+        R = mf.canonical.R
+        Pf, _, Vf = _split(R["fc"], zero)
+        Uu, N = _rest(R["u"] @ Vf, zero)
+        N = Vf @ N
+        delta, size = self.target - self.fc0, self.size
 
-    def error(self, p: _Point, s: float) -> float:
+        def g(v, a, s):
+            return np.concatenate([Pf.T @ (v["fc"] - s * delta) / size, Uu.T @ v["u"], N.T @ a])
+
+        return Homotopy(np.eye(mf.nref), np.zeros_like(mf.w0), g, "wrench held, object kept in place")
+
+    def error(self, p, s: float) -> float:
         goal = self.fc0 + s * (self.target - self.fc0)
         return float(np.linalg.norm(self.fc0 + p.values["fc"] - goal)) / self.size
 
 
-class FrictionMargin:
-    """Scale the internal forces until the smallest friction margin is ``target`` [N]: each step
-    moves the chain's reference along the direction that changes the smallest margins fastest
-    (a small LP on the margins' rates through R_f)."""
+class FrictionMargin(_Goal):
+    """Scale the internal forces until the smallest friction margin is ``target`` [N], along the
+    one input direction that changes the smallest margins fastest at the reference (a small LP on
+    the margins' rates through R_f): min_i margin_i = start + s (target - start)."""
 
     def __init__(self, target: float, cones, fc0):
         self.target, self.cones, self.fc0 = float(target), cones, np.asarray(fc0, float)
@@ -190,18 +219,29 @@ class FrictionMargin:
     def _goal(self, s: float) -> float:
         return self.start + s * (self.target - self.start)
 
-    def increment(self, local: Local, p: _Point, s_next: float):
-        fc = self.fc0 + p.values["fc"]
-        margins = self.cones.margins(fc)
-        rates = self._gradients(fc) @ (-local.R["fc"])  # d(margin_i)/d(dr), (n, #r)
+    def _direction_at_reference(self, mf) -> tuple[np.ndarray, float]:
+        margins = self.cones.margins(self.fc0)
+        rates = self._gradients(self.fc0) @ (-mf.canonical.R["fc"])  # d(margin_i)/d(dr), (n, #r)
         sign = 1.0 if self.target > self.start else -1.0
-        low = float(np.min(margins))
-        active = margins <= low + 0.05 * abs(self.target - self.start) + 1e-9
+        active = margins <= float(np.min(margins)) + 0.05 * abs(self.target - self.start) + 1e-9
         d, rate = self._direction(sign * rates[active])
+        return sign * d, rate
+
+    def refusal(self, mf):
+        _, rate = self._direction_at_reference(mf)
         if rate <= 1e-12:
-            i = int(np.argmin(margins))
-            return None, f"no controllable internal force changes the smallest friction margin (contact {i}) further"
-        return (np.zeros_like(p.dw), d * (self._goal(s_next) - low) * sign / rate), None
+            i = int(np.argmin(self.cones.margins(self.fc0)))
+            return f"no controllable internal force changes the smallest friction margin (contact {i})"
+        return None
+
+    def homotopy(self, mf) -> Homotopy:
+        d, _ = self._direction_at_reference(mf)
+        span = abs(self.target - self.start)
+
+        def g(v, a, s):
+            return np.array([(float(np.min(self.cones.margins(self.fc0 + v["fc"]))) - self._goal(s)) / span])
+
+        return Homotopy(d[:, None], np.zeros_like(mf.w0), g, "wrench held")
 
     def _gradients(self, fc: np.ndarray) -> np.ndarray:
         h = 1e-7 * max(1.0, float(np.max(np.abs(fc))))
@@ -226,28 +266,39 @@ class FrictionMargin:
                                      bounds=[(-1, 1)] * n + [(None, None)], method="highs")
         return (res.x[:n], float(res.x[-1])) if res.success else (np.zeros(n), 0.0)
 
-    def error(self, p: _Point, s: float) -> float:
+    def error(self, p, s: float) -> float:
         value = float(np.min(self.cones.margins(self.fc0 + p.values["fc"])))
         return abs(value - self._goal(s)) / abs(self.target - self.start)
 
 
-class LoadPath:
-    """Load the object along dw(s) = s ``dw`` (#w) while the chain's inputs hold it where it is
-    (in the least-squares sense where they cannot hold every direction)."""
+class LoadPath(_Goal):
+    """Load the object along dw(s) = s ``dw`` (#w) while the chain's inputs hold it where it is in
+    every direction they move it (u held there exactly); the input directions that move it in no
+    direction stay at the reference. Where the inputs move it in fewer directions than it has,
+    the others give way, and the path's header says so."""
 
     def __init__(self, dw):
         self.dw = np.asarray(dw, dtype=float)
+        if not np.all(np.isfinite(self.dw)):
+            raise InputError(f"the load has non-finite entries: {self.dw.tolist()}")
         if not np.any(self.dw):
             raise InputError("the load path is zero: nothing to steer")
-        self.description = f"external load dw = {np.round(self.dw, 6).tolist()} (object held)"
+        self.description = f"external load dw = {np.round(self.dw, 6).tolist()}"
 
-    def increment(self, local: Local, p: _Point, s_next: float):
-        ddw = s_next * self.dw - p.dw
-        dr, *_ = np.linalg.lstsq(local.R["u"], p.values["u"] - local.W["u"] @ ddw, rcond=1e-6)
-        return (ddw, dr), None
+    def homotopy(self, mf) -> Homotopy:
+        Ur, _, Vf = _split(mf.canonical.R["u"], _rank_tolerance(mf))
 
-    def error(self, p: _Point, s: float) -> float:
-        return float(np.linalg.norm(p.dw - s * self.dw) / np.linalg.norm(self.dw))
+        def g(v, a, s):
+            return np.concatenate([Ur.T @ v["u"], Vf.T @ a])
+
+        n_u, r = Ur.shape[0], Ur.shape[1]
+        held = ("object held" if r == n_u else
+                "inputs fixed: they move the object in no direction, so it gives way" if r == 0 else
+                f"object held in the {r} of its {n_u} directions the inputs move it in; it gives way in the others")
+        return Homotopy(np.eye(mf.nref), self.dw, g, held)
+
+    def error(self, p, s: float) -> float:
+        return float(np.linalg.norm(p.inputs["w"] - s * self.dw) / np.linalg.norm(self.dw))
 
 
 def goal_of(manifold: Manifold, *, target_u=None, target_margin=None, target_fc=None, load=None, target_w=None):
@@ -279,111 +330,96 @@ def goal_of(manifold: Manifold, *, target_u=None, target_margin=None, target_fc=
     return LoadPath(target_w)
 
 
+def default_bounds(mf: Manifold) -> Bounds:
+    """A step's largest change: 0.05 of any input entry, 0.05 rad of any joint or object
+    rotation, 2% of the scene's extent of any translation."""
+    return Bounds(inputs=0.05, rotation=0.05, translation=0.02 * (float(mf.model.stat.extent) or 1.0))
+
+
 def steer(manifold: Manifold, goal, *, steps: int = 20, tol: float = 1e-12, budget: float = 120.0,
-          progress: Callable[[str], None] | None = None) -> SteeredPath:
-    """Steer along the equilibrium manifold toward ``goal`` in at least ``steps`` steps (see the
-    module doc); the wall-clock ``budget`` [s] bounds the whole path."""
-    if steps < 1:
-        raise InputError(f"steps is {steps}; expected a positive whole number")
+          progress: Callable[[str], None] | None = None, bounds: Bounds | None = None) -> SteeredPath:
+    """Steer along the equilibrium manifold toward ``goal`` (see the module doc): the goal's
+    path (:mod:`graspkit.sim.continuation`) walked in at least ``steps`` steps of at most
+    ``bounds`` (:func:`default_bounds`); the path stops at the first friction, joint-range or
+    ctrl-range limit (:mod:`graspkit.sim.path_limits`), located on it. The wall-clock ``budget``
+    [s] bounds the whole path."""
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise InputError(f"steps is {steps!r}; expected a positive whole number")
     mf = manifold
-    cones = mf.grasp.friction_cones()
     start = _time.perf_counter()
-    zero_r = np.zeros(mf.nref)
-    x0 = np.zeros(mf.dependent.total)
-    point = _Point(0.0, x0, np.zeros_like(mf.w0), zero_r, mf.fgm.cols.split(mf.full(x0, np.zeros_like(mf.w0), zero_r)),
-                   mf.reference_residual(), 1.0 / mf.reference_factor[2])
-    points = [_record(mf, cones, point)]
-    ds, s_max_step, stopped, polish, last_error = 1.0 / steps, 1.0 / steps, None, 0, np.inf
-    outside = cones.violation(mf.fc0)
-    if outside is not None:
-        c = mf.grasp.contacts[outside[0]]
-        stopped = f"contact {outside[0]} ({c.hand_body}/{c.hand_geom}) is outside its friction cone at the reference"
-    last_report = start
-    while stopped is None:
-        if _time.perf_counter() - start > budget:
-            stopped = f"the wall-clock budget of {budget:g} s ran out at {100 * point.s:.1f}% of the path"
+    end = start + budget
+    limits = PathLimits(mf)
+    bounds = bounds or default_bounds(mf)
+    why = goal.refusal(mf)
+    homotopy = goal.homotopy(mf) if why is None else Homotopy(np.zeros((mf.nref, 0)), np.zeros_like(mf.w0),
+                                                               lambda v, a, s: np.zeros(0), "")
+    tracer = Tracer(mf, homotopy, bounds, tol=tol)
+    p = tracer.start()
+    points = [_record(mf, limits, tracer, p)]
+    stopped = None if why is None else f"{why}, at 0.0% of the path"
+    outside = limits.outside(p.values)
+    if stopped is None and outside is not None:
+        e, k = outside
+        stopped = f"{e.what(k, p.values)}: already outside at the reference"
+    ds_max = 1.0 / steps
+    ds, last_report = ds_max, start
+    while stopped is None and p.s < 1.0:
+        if _time.perf_counter() > end:
+            stopped = f"the wall-clock budget of {budget:g} s ran out at {100 * p.s:.1f}% of the path"
             break
-        polishing = point.s >= 1.0
-        if polishing:
-            error = goal.error(point, 1.0)
-            if error <= 1e-9:
-                break
-            if polish and error > 0.5 * last_error:
-                stopped = f"the goal cannot be met exactly: the inputs come no closer than {error:.2e} of its size"
-                break
-            last_error = error
-        s_next = 1.0 if polishing else min(1.0, point.s + ds)
-        local = local_form(mf, point)
-        step, why = goal.increment(local, point, s_next)
-        if step is None:
-            stopped = f"{why}, at {100 * point.s:.1f}% of the path"
+        t = tracer.tangent(p)
+        limit = tracer.step_limit(t)
+        if limit < 1e-10:
+            stopped = (f"at {100 * p.s:.4g}% of the path its steps would have to be below 1e-10 of it to stay within "
+                       f"their bounds (inputs {bounds.inputs:g}, rotations {bounds.rotation:g} rad, translations "
+                       f"{bounds.translation:g} m per step): the goal asks for more motion than a path of steps can give")
             break
-        new, failure = _correct(mf, point, local, step, s_next, tol, budget - (_time.perf_counter() - start))
-        if new is None:
-            if polishing or ds < 1e-6:
-                stopped = f"the path cannot go on at {100 * point.s:.1f}%: {failure}"
-                break
-            ds /= 2
+        ds = min(ds, ds_max, 1.0 - p.s, limit)
+        s_new = 1.0 if 1.0 - (p.s + ds) < 1e-12 else p.s + ds
+        try:
+            new = tracer.correct(p, p.z + (s_new - p.s) * t, s_new, end)
+            excess = tracer.excess(p, new)
+        except PathError as exc:
+            new, excess, failure = None, np.inf, str(exc)
+        if new is None or excess > 1.0:
+            ds = 0.25 * ds if new is None else 0.9 * ds / excess
+            if ds < 1e-10:
+                stopped = (f"the path cannot go on at {100 * p.s:.4g}% (s = {p.s:.10g}): "
+                           + (failure if new is None else "its steps do not stay within their bounds")
+                           + f"; the Jacobian's condition there is {p.cond:.3g}: the grasp gives way (a limit point"
+                           " of its equilibria) or the goal asks for what the inputs cannot do")
             continue
-        polish += polishing
-        if polish > 20:
-            stopped = "the end point does not settle on the goal (20 polishing steps)"
+        new = tracer.factored(new)
+        if new.det_sign != p.det_sign:
+            stopped = (f"the path has a limit point between {100 * p.s:.4g}% and {100 * new.s:.4g}% (det of its "
+                       "Jacobian changes sign): beyond it no equilibrium near the path holds the goal, the grasp gives "
+                       "way or snaps through")
             break
-        violation = cones.violation(mf.fc0 + new.values["fc"])
-        if violation is not None:
-            new, (i, kind) = _boundary(mf, cones, point, local, step, new, tol)
-            points.append(_record(mf, cones, new))
-            c = mf.grasp.contacts[i]
-            stopped = f"contact {i} ({c.hand_body}/{c.hand_geom}) {kind} at {100 * new.s:.1f}% of the path"
+        crossing = limits.first_crossing(p.values, new.values)
+        if crossing is not None:
+            e, k = crossing
+            if progress is not None:
+                progress(f"steering: locating the first limit ({e.name}) between s = {p.s:.6g} and {new.s:.6g}")
+            at = tracer.locate(p, new, lambda v: float(e.margins(v)[k]), end)
+            points.append(_record(mf, limits, tracer, at))
+            stopped = f"{e.what(k, at.values)} at {100 * at.s:.4g}% of the path (s = {at.s:.12g})"
+            p = at
             break
-        point = new
-        if polishing:  # the end point, corrected: it replaces the last one
-            points[-1] = _record(mf, cones, point)
-        else:
-            points.append(_record(mf, cones, point))
+        p = new
+        points.append(_record(mf, limits, tracer, p))
+        ds = min(ds_max, 2.0 * ds)
         if progress is not None and _time.perf_counter() - last_report > 1.0:
-            progress(f"steering: {100 * point.s:.1f}% of the path, {len(points) - 1} steps")
+            progress(f"steering: {100 * p.s:.1f}% of the path, {len(points) - 1} steps")
             last_report = _time.perf_counter()
-        ds = min(s_max_step, ds * 1.5)
-    reached = stopped is None and goal.error(point, 1.0) <= 1e-6
+    reached = stopped is None and p.s >= 1.0 and goal.error(points[-1], 1.0) <= 1e-6
     if stopped is None and not reached:
-        stopped = f"the goal is not reached: at the end it is off by {goal.error(point, 1.0):.2e} of its size"
+        stopped = f"the goal is not reached: at the end it is off by {goal.error(points[-1], 1.0):.2e} of its size"
     return SteeredPath(goal.description, reached, stopped, tuple(points), mf.reference, mf.fc0,
-                       mf.qpos_ref[mf.hand_qpos].copy(), _time.perf_counter() - start)
+                       mf.qpos_ref[mf.hand_qpos].copy(), _time.perf_counter() - start, held=homotopy.held,
+                       bounds=bounds, notes=tuple(limits.notes))
 
 
-def _correct(mf: Manifold, p: _Point, local: Local, step, s_next: float, tol: float, budget: float = 60.0):
-    """(the next point, None) or (None, why) for the input increment ``step`` = (ddw, ddr)."""
-    ddw, ddr = step
-    dw, dr = p.dw + ddw, p.dr + ddr
-    phi = {n: local.W[n] @ ddw + local.R[n] @ ddr for n in mf.dependent.names}
-    guess = p.x - np.concatenate([phi[n] for n in mf.dependent.names])
-    try:
-        eq = solve_equilibrium(mf, w=dw, reference=dr, guess=guess, tol=tol, max_iter=12, jacobian=local.jacobian,
-                               budget=max(budget, 0.0))
-    except EquilibriumError as exc:
-        return None, str(exc)
-    x = np.concatenate([eq.values[n] for n in mf.dependent.names])
-    return _Point(s_next, x, dw, dr, eq.values, eq.residual, eq.cond), None
-
-
-def _boundary(mf, cones, p: _Point, local: Local, step, new: _Point, tol: float):
-    """Bisect the step from ``p`` to ``new`` for the point where the worst margin is zero."""
-    lo, hi, inside, outside = 0.0, 1.0, p, new
-    for _ in range(60):
-        t = 0.5 * (lo + hi)
-        trial, _ = _correct(mf, p, local, (t * step[0], t * step[1]), p.s + t * (new.s - p.s), tol)
-        if trial is None:
-            break
-        if cones.violation(mf.fc0 + trial.values["fc"]) is None:
-            lo, inside = t, trial
-        else:
-            hi, outside = t, trial
-        if hi - lo < 1e-10:
-            break
-    return inside, cones.violation(mf.fc0 + outside.values["fc"])
-
-
-def _record(mf: Manifold, cones, p: _Point) -> PathPoint:
-    return PathPoint(p.s, {"w": p.dw.copy(), mf.reference: p.dr.copy()}, p.values, p.residual,
-                     cones.margins(mf.fc0 + p.values["fc"]), p.cond)
+def _record(mf: Manifold, limits: PathLimits, tracer: Tracer, p: PathState) -> PathPoint:
+    dw, dr = tracer.inputs(p.z, p.s)
+    return PathPoint(p.s, {"w": dw.copy(), mf.reference: dr.copy()}, p.values, p.residual,
+                     limits.cones.margins(mf.fc0 + p.values["fc"]), p.cond)
