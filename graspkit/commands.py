@@ -32,11 +32,17 @@ def warn_hand(path, check: dict) -> None:
 
 
 def refuse_existing(path, force: bool) -> None:
-    """Before any slow work: a file the user has is never overwritten without --force."""
+    """Before any slow work: a file the user has is never overwritten without --force, and the
+    output's folder exists and can be written to."""
     from pathlib import Path
 
-    if path and Path(path).exists() and not force:
+    from .io.atomic import check_writable
+
+    if not path:
+        return
+    if Path(path).exists() and not Path(path).is_dir() and not force:
         raise InputError(f"{path} exists; refusing to overwrite it (pass --force)")
+    check_writable(path)
 
 
 def cmd_batch(args) -> int:
@@ -173,6 +179,11 @@ def cmd_view(args) -> int:
     path = Path(args.rrd)
     if path.suffix != ".rrd" or not path.is_file():
         raise InputError(f"{path}: no such recording (a .rrd file written by graspkit validate --rrd or animate)")
+    with open(path, "rb") as f:
+        magic = f.read(4)
+    if magic[:3] != b"RRF":  # every Rerun recording file starts with its magic, RRF0..RRF2
+        raise InputError(f"{path}: not a Rerun recording (it does not start with Rerun's file magic 'RRF'); "
+                         "expected a .rrd file written by graspkit validate --rrd, animate or steer --rrd")
     if not args.web and not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
         raise InputError("no display for a native viewer here; use --web to serve a web viewer on 127.0.0.1")
     if args.web:
@@ -208,13 +219,7 @@ def run_viewer(command: list[str], env: dict) -> int:
     import signal
     import subprocess
 
-    def die_with_parent():  # pragma: no cover - runs in the child
-        try:
-            import ctypes
-
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-        except OSError:
-            pass
+    from ._process import die_with_parent
 
     proc = subprocess.Popen(command, env=env, start_new_session=True,
                             preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
@@ -309,6 +314,8 @@ def cmd_optimize(args) -> int:
     dw = np.zeros(model.sizes["w"]) if args.dw is None else np.asarray(args.dw, float)
     if dw.size != model.sizes["w"]:
         raise InputError(f"--dw has {dw.size} entries; expected #w = {model.sizes['w']}")
+    if not np.all(np.isfinite(dw)):
+        raise InputError(f"--dw {','.join(f'{x:g}' for x in dw)}: expected finite numbers (the load on the object)")
     base = fc0 - cf.W["fc"] @ dw
     scale = max(float(np.abs(fc0).max()) if fc0.size else 0.0, float(np.abs(dw).max()), 0.0) or 1.0
     fmax = args.fmax if args.fmax is not None else 10.0 * scale
@@ -333,35 +340,15 @@ def cmd_optimize(args) -> int:
 
 
 def _input_limits(grasp, cf, dw):
-    """The MJCF's joint ranges (q = q0 - W_q dw - R_q y) and the input actuators' ctrlranges as
-    limits on the optimization's reference input y; None where the hand has none."""
-    import numpy as np
-
+    """The hand's ranges as limits on the optimization's reference input, or None."""
     from .quality.optimization import InputLimits
-    from .scene.ranges import input_ranges, joint_ranges
+    from .scene.ranges import range_rows
 
     notes: list[str] = []
-    rows, lo, hi, names = [], [], [], []
-    joints = joint_ranges(grasp, grasp.scene.qpos_ref, notes)
-    if joints is not None:
-        load = cf.W["q"] @ dw
-        for i, k in enumerate(joints.index):
-            rows.append(-cf.R["q"][k])
-            lo.append(joints.lo[i] - joints.value0[i] + load[k])
-            hi.append(joints.hi[i] - joints.value0[i] + load[k])
-            names.append(joints.names[i])
-    inputs = input_ranges(grasp, notes)
-    if inputs is not None:
-        for i, k in enumerate(inputs.index):
-            row = np.zeros(cf.R["fc"].shape[1])
-            row[k] = inputs.gain[i]
-            rows.append(row)
-            lo.append(inputs.lo[i] - inputs.value0[i])
-            hi.append(inputs.hi[i] - inputs.value0[i])
-            names.append(inputs.names[i])
+    rows = range_rows(grasp, cf, dw, notes)
     for n in notes:
         progress(n)
-    return None if not rows else InputLimits(np.array(rows), np.array(lo), np.array(hi), tuple(names))
+    return None if rows is None else InputLimits(*rows)
 
 
 def optimum_report(result, reference: str, dw) -> str:
@@ -409,13 +396,24 @@ def cmd_quality(args) -> int:
 
         arrays = kinematic_arrays(args.file, names=args.names)
         G, J = arrays["G"], arrays["J"]
-        sizes = [int(c) for c in arrays.get("contact_sizes", [G.shape[1]])]
-        cones = None
+        sizes = [int(c) for c in arrays["contact_sizes"]]
+        cones, extra = None, []
         if args.mu is not None:
             cones = cones_for(G.shape[0], sizes, args.mu)
             normals = contact_normals(args.file, len(sizes))
             if normals is not None:
                 cones = dataclasses.replace(cones, normals=normals)
+            else:
+                extra.append("no array 'normals' in the file: each contact's normal is taken as its first fc component "
+                             "(graspkit's contact frames); give normals for other frames, or the cones are wrong")
+        sg = np.linalg.svd(G, compute_uv=False)
+        if sg.size < G.shape[0] or sg[-1] <= 1e-12 * sg[0]:  # some object motion no contact sees: no closure
+            notes = [f"G is not of full row rank ({sg.size and int(np.sum(sg > 1e-12 * sg[0]))} of {G.shape[0]}): some "
+                     "object motion no contact resists, so no force closure, and SynGrasp's indices on G^+ are "
+                     "undefined (not computed)"] + extra
+            gws = None if cones is None else wrench_space(G, cones)
+            quality = GraspQuality(None, None, {}, gws, classify(G, J), tuple(notes))
+            return _print_quality(args, quality)
         try:  # the whole model: every measure
             from .analysis import analyze
 
@@ -426,7 +424,13 @@ def cmd_quality(args) -> int:
                 notes.append("the grasp wrench space needs friction coefficients: give --mu")
             quality = GraspQuality(quality_indices(G, J), quality_indices(G, J @ arrays["S"]) if "S" in arrays else None,
                                    {}, wrench_space(G, cones) if cones is not None else None, classify(G, J),
-                                   tuple(notes))
+                                   tuple(notes + extra))
+        else:
+            quality = dataclasses.replace(quality, notes=quality.notes + tuple(extra))
+    return _print_quality(args, quality)
+
+
+def _print_quality(args, quality) -> int:
     if args.json:
         print(json.dumps({"quality": quality.to_dict(), "classification": quality.classification.to_dict()}, indent=1))
     else:

@@ -21,8 +21,8 @@ ALLOWED = {
     "batch": {"model", "algebra", "quality", "scene", "sim", "io", "analysis"},  # on top: drives the whole analysis
 }
 #: modules every stage may import: the exception hierarchy, the lazy re-export helper, BLAS threads,
-#: wall-clock budgets
-BASE = {"errors", "_lazy", "_threads", "_budget"}
+#: wall-clock budgets, child processes that die with their parent
+BASE = {"errors", "_lazy", "_threads", "_budget", "_process"}
 #: third-party packages the matrix-level stages never import
 HEAVY = {"mujoco", "rerun", "trimesh", "PIL", "matplotlib", "ray", "pyarrow"}
 PURE = {"model", "algebra", "quality"}

@@ -57,10 +57,16 @@ def test_response_equals_sgquasistatic(tmp_path, capsys, seed, geometric):
 
 def test_syngrasp_names_are_checked(tmp_path, capsys):
     path = tmp_path / "partial.mat"
-    scipy.io.savemat(path, {"G": np.ones((6, 3)), "J": np.ones((3, 2)), "Kc": 1.0})
+    scipy.io.savemat(path, {"G": np.ones((6, 3)), "J": np.ones((3, 2)), "Kc": 1.0})  # Kc: object.Kc saved flat
     assert main(["analyze", str(path), "--names", "syngrasp"]) == 2
     err = capsys.readouterr().err
-    assert "missing array(s) Ks, Kq, Kz" in err and "syngrasp names" in err
+    assert "missing array(s) Kq, Kz" in err and "syngrasp names" in err and "Ks or Kc" in err
+    scipy.io.savemat(path, {"G": np.ones((6, 3)), "J": np.ones((3, 2))})
+    assert main(["analyze", str(path), "--names", "syngrasp"]) == 2
+    assert "missing array(s) Ks or Kc, Kq, Kz" in capsys.readouterr().err
+    scipy.io.savemat(path, {"G": np.ones((6, 3)), "J": np.ones((3, 2)), "Kc": 1.0, "Ks": 2.0, "Kq": 1.0, "Kz": 1.0})
+    assert main(["analyze", str(path), "--names", "syngrasp"]) == 2
+    assert "both give Kc; keep one" in capsys.readouterr().err
 
 
 def _struct_case(tmp_path, rng):

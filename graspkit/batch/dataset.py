@@ -24,6 +24,7 @@ joint; an object on other joints takes its joints' columns instead.
 from __future__ import annotations
 
 import csv
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -141,8 +142,11 @@ def _read_table(path: Path) -> dict[str, np.ndarray]:
                 table = {k: data[k] for k in data.files if k in ("qpos", "object_pose")}
                 if not table:
                     raise InputError(f"{path}: no array 'qpos' or 'object_pose' (found: {', '.join(data.files) or 'none'})")
-        except (ValueError, OSError, EOFError) as exc:
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
             raise InputError(f"{path}: not a readable .npz archive ({str(exc).splitlines()[0]})") from None
+        for name, col in table.items():
+            if col.dtype.kind == "b":
+                raise InputError(f"{path}: array {name!r} holds booleans; expected numbers (joint values, object pose)")
         return table
     if path.suffix == ".csv":
         return _read_csv(path)
@@ -154,9 +158,17 @@ def _read_table(path: Path) -> dict[str, np.ndarray]:
         t = pq.read_table(path)
     except Exception as exc:  # pyarrow's own errors: one line
         raise InputError(f"{path}: not a readable Parquet file ({str(exc).splitlines()[0]})") from None
+    import pyarrow as pa
+
     out = {}
-    for name in t.column_names:
+    names = t.column_names
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"{path}: column(s) {', '.join(twice)} appear more than once; expected one column per name")
+    for name in names:
         col = t.column(name)
+        if not (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)):
+            raise InputError(f"{path}: column {name!r} holds {col.type}; expected numbers (joint values, object pose)")
         try:
             out[name] = np.array(col.to_pylist(), dtype=float)
         except (TypeError, ValueError):
@@ -170,6 +182,10 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     if len(rows) < 2:
         raise InputError(f"{path}: expected a header line of joint names and at least one row")
     header = [h.strip() for h in rows[0]]
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise InputError(f"{path}: column(s) {', '.join(twice)} appear more than once in the header; expected one "
+                         "column per joint")
     values = []
     for n, row in enumerate(rows[1:], 2):
         if not row:
@@ -191,7 +207,7 @@ def _resolve(spec, m, obj: int, table: dict, path: Path, progress) -> np.ndarray
     from ..scene.scene import reference_qpos
 
     for name, col in table.items():
-        if col.dtype.kind not in "biuf":
+        if col.dtype.kind not in "iuf":
             raise InputError(f"{path}: {name} has dtype {col.dtype}; expected real numbers")
     lengths = {name: len(col) for name, col in table.items()}
     if len(set(lengths.values())) > 1 or 0 in lengths.values():

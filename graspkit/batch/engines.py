@@ -20,7 +20,9 @@ import tempfile
 import time
 from concurrent.futures.process import BrokenProcessPool
 
+from .._process import die_with_parent
 from ..errors import InputError
+from ..sim.parallel import check_workers
 from .worker import Analyzer, Chunk
 
 __all__ = ["LocalEngine", "RayEngine", "WorkerLost", "ENGINES", "make_engine"]
@@ -34,6 +36,7 @@ class WorkerLost(Exception):
 
 
 def _init(quality: bool, budget: float) -> None:
+    die_with_parent()  # a driver killed outright (SIGKILL) takes its workers along
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's to handle: it keeps the rows
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the driver's handler, inherited through fork: a worker ends
     _WORKER["analyzer"] = Analyzer(quality, budget)
@@ -114,13 +117,21 @@ class RayEngine:
         try:
             with _quiet_stderr():  # Ray's C++ INFO lines (e.g. a new auth token) stay out of graspkit's output
                 env = {k: v for k, v in os.environ.items() if k in ("GRASPKIT_ALLOW_CODE", "MUJOCO_GL")}
-                ray.init(address=address, num_cpus=workers if address is None else None, include_dashboard=False,
+                # no --address: a cluster of this run's own, never one Ray finds on the machine (another
+                # user's or environment's, or RAY_ADDRESS)
+                ray.init(address="local" if address is None else address,
+                         num_cpus=workers if address is None else None, include_dashboard=False,
                          logging_level=logging.WARNING, log_to_driver=False, ignore_reinit_error=True,
                          runtime_env={"env_vars": env} if env else None)
         except (ConnectionError, ValueError, RuntimeError) as exc:
             raise InputError(f"--address {address}: could not join a Ray cluster there ({str(exc).splitlines()[0]}); "
                              "start one with 'ray start --head'") from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
+        if workers is not None and workers > 4 * cpus:
+            if self._owns:
+                ray.shutdown()
+            raise InputError(f"--workers {workers}: the Ray cluster at {address} has {cpus} CPUs; expected a whole "
+                             f"number from 1 to {4 * cpus}")
         self.workers = workers or cpus
         self._cls = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(Analyzer)
         self._args = (quality, budget)
@@ -215,6 +226,8 @@ def make_engine(name: str, workers: int | None, *, quality: bool, budget: float,
         raise InputError(f"--engine {name!r} is unknown; expected one of {', '.join(ENGINES)}")
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    if name == "local" or address is None:  # processes on this machine: at most 4 per core
+        check_workers(workers)
     if name == "local":
         if address is not None:
             raise InputError("--address is for --engine ray (the local engine runs on this machine)")

@@ -82,11 +82,17 @@ def check_output(path: str | Path, *, force: bool, resume: bool) -> Path:
     return path
 
 
-def read_done(path: Path, quality: bool) -> list[dict]:
-    """The rows of an earlier run's results (for ``--resume``), checked against this run's columns."""
+def read_done(path: Path, quality: bool, prints: dict[str, str] | None = None) -> list[dict]:
+    """The rows of an earlier run's results (for ``--resume``), checked against this run's columns
+    and, with ``prints``, its fingerprints (:mod:`graspkit.batch.fingerprint`)."""
+    import zipfile
+
+    from .fingerprint import METADATA_KEY, check_resumable
+
     if not path.exists():
         return []
     names = [n for n, _ in schema_columns(quality)]
+    stored = None
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq
 
@@ -95,21 +101,35 @@ def read_done(path: Path, quality: bool) -> list[dict]:
         except Exception as exc:
             raise InputError(f"{path}: cannot resume: not a readable Parquet file ({str(exc).splitlines()[0]})") from None
         found = table.column_names
-        rows = table.to_pylist() if found == names else None
+        meta = table.schema.metadata or {}
+        stored = meta.get(METADATA_KEY.encode(), b"").decode() or None
+        rows = table.to_pylist() if found == names and _typed(table.schema) else None
     else:
         try:
             with np.load(path, allow_pickle=False) as data:
                 found = list(data.files)
                 cols = {k: data[k] for k in found}
-        except (ValueError, OSError, EOFError) as exc:
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
             raise InputError(f"{path}: cannot resume: not a readable .npz archive ({exc})") from None
+        if METADATA_KEY in cols:
+            stored = str(cols.pop(METADATA_KEY))
+            found.remove(METADATA_KEY)
         rows = None
-        if sorted(found) == sorted(names):
+        if sorted(found) == sorted(names) and cols["config"].dtype.kind in "fiu" and cols["spec"].dtype.kind == "U":
             rows = [{k: _from_npz(k, cols[k][i]) for k in names} for i in range(len(cols["config"]))]
     if rows is None:
         raise InputError(f"{path}: cannot resume: its columns differ from this run's (written with{'out' if quality else ''} "
                          "--quality, or by another graspkit); use another output or --force")
+    if prints is not None:
+        check_resumable(path, stored, prints, rows)
     return rows
+
+
+def _typed(schema) -> bool:
+    """The columns have this graspkit's types (a string config column is not a result file's)."""
+    import pyarrow as pa
+
+    return pa.types.is_integer(schema.field("config").type) and pa.types.is_string(schema.field("spec").type)
 
 
 def _from_npz(key: str, value):
@@ -125,8 +145,8 @@ class ResultWriter:
     ``group_seconds``), or ``.npz`` at the end; ``close`` puts the file in place."""
 
     def __init__(self, path: Path, *, quality: bool, keep: list[dict] = (), group_rows: int = 1024,
-                 group_seconds: float = 10.0):
-        self.path, self.quality = Path(path), quality
+                 group_seconds: float = 10.0, fingerprint: str | None = None):
+        self.path, self.quality, self.fingerprint = Path(path), quality, fingerprint
         self.names = [n for n, _ in schema_columns(quality)]
         self.rows: list[dict] = []
         self.count = 0
@@ -137,7 +157,12 @@ class ResultWriter:
         if self.path.suffix == ".parquet":
             import pyarrow.parquet as pq
 
-            self._writer = pq.ParquetWriter(self._tmp, _arrow_schema(quality))
+            schema = _arrow_schema(quality)
+            if fingerprint is not None:
+                from .fingerprint import METADATA_KEY
+
+                schema = schema.with_metadata({METADATA_KEY: fingerprint})
+            self._writer = pq.ParquetWriter(self._tmp, schema)
         self.add(list(keep))
         self.flush()
 
@@ -163,7 +188,7 @@ class ResultWriter:
                 self.flush()
                 self._writer.close()
             else:
-                _write_npz(self._tmp, self.rows, self.names)
+                _write_npz(self._tmp, self.rows, self.names, self.fingerprint)
         except BaseException as exc:
             self._atomic.__exit__(type(exc), exc, exc.__traceback__)
             raise
@@ -171,7 +196,7 @@ class ResultWriter:
         return self.path
 
 
-def _write_npz(path: Path, rows: list[dict], names: list[str]) -> None:
+def _write_npz(path: Path, rows: list[dict], names: list[str], fingerprint: str | None = None) -> None:
     rows = sorted(rows, key=lambda r: (r["spec"], r["config"]))
     cols = {}
     for key in names:
@@ -184,5 +209,9 @@ def _write_npz(path: Path, rows: list[dict], names: list[str]) -> None:
                                  dtype=float).reshape(len(rows), width)  # padded to the widest (planar 9, spatial 36)
         else:
             cols[key] = np.array([np.nan if v is None else v for v in values], dtype=float)
+    if fingerprint is not None:
+        from .fingerprint import METADATA_KEY
+
+        cols[METADATA_KEY] = np.array(fingerprint)
     with open(path, "wb") as f:
         np.savez(f, **cols)

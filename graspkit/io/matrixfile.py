@@ -13,7 +13,8 @@ vector (diagonal, or one value per contact), a (ncontacts, c_i, c_i) stack or a 
 never unpickled.
 
 ``names="syngrasp"`` reads the names the SynGrasp MATLAB toolbox uses (its ``hand`` and
-``object`` fields): ``G, J, S, Kq`` as they are, ``Ks`` (its contact stiffness) as K_c, ``Kz``
+``object`` fields): ``G, J, S, Kq`` as they are, ``Ks`` (its contact stiffness, or ``Kc`` as
+SGcontactStiffness names it) as K_c, ``Kz``
 (its synergy stiffness) as K_sigma, and its geometric terms ``Kjq, Kju, Ksz`` as Q_j, U_j,
 Sigma (same signs: SynGrasp's joint stiffness U_q = J^T P_q + K_jq + K_ju V_q is eq. (8)
 solved with eq. (2) at U_g = 0). SynGrasp has no U_g; with zero preload the FGM is exactly
@@ -43,7 +44,8 @@ _REQUIRED_BY = ("Kq", "Ks", "R", "Kt")
 #: file name -> graspkit name, per naming convention
 NAME_SETS = {
     "graspkit": {n: n for n in REQUIRED + OPTIONAL},
-    "syngrasp": {"G": "G", "J": "J", "S": "S", "Ks": "Kc", "Kq": "Kq", "Kz": "Ks", "Kjq": "Qj", "Kju": "Uj",
+    # flat: SGquasistatic's Ks for the contact stiffness, or object.Kc saved flat as Kc (one of them)
+    "syngrasp": {"G": "G", "J": "J", "S": "S", "Ks": "Kc", "Kc": "Kc", "Kq": "Kq", "Kz": "Ks", "Kjq": "Qj", "Kju": "Uj",
                  "Ksz": "Sigma", "contact_sizes": "contact_sizes",
                  # SynGrasp's structs, saved as they are (save grasp.mat hand object): object.Kc is set by
                  # SGcontactStiffness (SGquasistatic only renames it Ks)
@@ -213,6 +215,22 @@ def kinematic_arrays(path: str | Path, *, names: str = "graspkit") -> dict[str, 
         raise MatrixFileError(f"{path}: G {out['G'].shape} and J {out['J'].shape} must be matrices with G's columns = J's rows")
     if names == "syngrasp" and "contact_sizes" not in out and out["G"].shape[0] == 6 and out["G"].shape[1] % 3 == 0:
         out["contact_sizes"] = np.full(out["G"].shape[1] // 3, 3)
+    for name in ("G", "J", "S"):
+        if name in out and not np.all(np.isfinite(out[name])):
+            raise MatrixFileError(f"{path}: array {name} has non-finite entries (NaN or inf); expected finite numbers")
+    if "S" in out and (out["S"].ndim != 2 or out["S"].shape[0] != out["J"].shape[1]):
+        raise MatrixFileError(f"{path}: S {out['S'].shape} must have one row per hand joint: J has {out['J'].shape[1]} "
+                              "columns")
+    c = out["G"].shape[1]
+    if "contact_sizes" not in out and (c in (3, 4, 6) or (out["G"].shape[0] == 3 and c == 2)):
+        out["contact_sizes"] = np.array([c])  # one contact holds every component
+    if "contact_sizes" not in out:
+        raise MatrixFileError(f"{path}: no array contact_sizes: give the number of fc components of each contact "
+                              f"(3 hard finger, 4 soft finger, 6 complete; summing to G's {c} columns)")
+    sizes = out["contact_sizes"].ravel()
+    if not np.all(np.isfinite(sizes)) or np.any(sizes != np.round(sizes)) or np.any(sizes < 1) or sizes.sum() != c:
+        raise MatrixFileError(f"{path}: contact_sizes {sizes.tolist()} must be whole numbers of at least 1 summing to G's "
+                              f"{c} columns (one per fc component)")
     return out
 
 
@@ -224,7 +242,10 @@ def load_matrix_file(path: str | Path, *, names: str = "graspkit", warn=None) ->
         raise MatrixFileError(f"names {names!r} is unknown; expected one of {', '.join(NAME_SETS)}")
     mapping = NAME_SETS[names]
     raw = read_arrays(path)
-    inverse = {ours: theirs for theirs, ours in mapping.items() if "." not in theirs}
+    inverse: dict[str, str] = {}
+    for theirs, ours in mapping.items():
+        if "." not in theirs:
+            inverse[ours] = f"{inverse[ours]} or {theirs}" if ours in inverse else theirs
     arrays = {}
     for key, value in raw.items():
         if key in mapping:

@@ -10,7 +10,7 @@ import numpy as np
 
 from .chain import input_gears, mujoco_inputs
 
-__all__ = ["Ranges", "joint_ranges", "input_ranges"]
+__all__ = ["Ranges", "joint_ranges", "input_ranges", "range_rows"]
 
 
 @dataclass(frozen=True)
@@ -79,3 +79,28 @@ def input_ranges(grasp, notes: list) -> Ranges | None:
                  [m.actuator_ctrlrange[a][1] for a in ids],
                  tuple(f"actuator {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f'actuator{a}'}'s ctrl"
                        for a in ids), notes, "ctrlrange")
+
+
+def range_rows(grasp, cf, dw, notes: list):
+    """The joint ranges (q = q0 - W_q dw - R_q y, the canonical form ``cf``'s first order) and
+    the input actuators' ctrlranges as rows lo <= A y <= hi on the chain's reference input y:
+    (A, lo, hi, names), or None where the hand has none."""
+    rows, lo, hi, names = [], [], [], []
+    joints = joint_ranges(grasp, grasp.scene.qpos_ref, notes)
+    if joints is not None:
+        load = cf.W["q"] @ dw
+        for i, k in enumerate(joints.index):
+            rows.append(-cf.R["q"][k])
+            lo.append(joints.lo[i] - joints.value0[i] + load[k])
+            hi.append(joints.hi[i] - joints.value0[i] + load[k])
+            names.append(joints.names[i])
+    inputs = input_ranges(grasp, notes)
+    if inputs is not None:
+        for i, k in enumerate(inputs.index):
+            row = np.zeros(cf.R["fc"].shape[1])
+            row[k] = inputs.gain[i]
+            rows.append(row)
+            lo.append(inputs.lo[i] - inputs.value0[i])
+            hi.append(inputs.hi[i] - inputs.value0[i])
+            names.append(inputs.names[i])
+    return None if not rows else (np.array(rows), np.array(lo), np.array(hi), tuple(names))

@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .._threads import one_blas_thread
+from .._process import die_with_parent
 from ..errors import InputError, SimulationError
 
 __all__ = ["run_replays", "available_cores", "check_workers"]
@@ -84,6 +85,7 @@ def run_replays(replay, inputs: Sequence[tuple[np.ndarray, np.ndarray]], *, work
 
 
 def _ignore_interrupts() -> None:
+    die_with_parent()  # a driver killed outright (SIGKILL) takes its workers along
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 

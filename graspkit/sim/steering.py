@@ -27,6 +27,9 @@ from .continuation import Bounds, Homotopy, PathError, PathState, Tracer
 from .manifold import Manifold
 from .path_limits import PathLimits
 
+#: the largest goal a path takes: an object motion [m, rad], a force or load [N, N m]
+MAX_MOTION, MAX_FORCE = 1e3, 1e9
+
 __all__ = ["PathPoint", "SteeredPath", "ObjectMotion", "FrictionMargin", "ForcePattern", "LoadPath", "goal_of",
            "steer", "default_bounds"]
 
@@ -132,8 +135,9 @@ class ObjectMotion(_Goal):
 
     def __init__(self, target):
         self.target = np.asarray(target, dtype=float)
-        if not np.all(np.isfinite(self.target)):
-            raise InputError(f"the object motion target has non-finite entries: {self.target.tolist()}")
+        if not np.all(np.isfinite(self.target)) or np.max(np.abs(self.target)) > MAX_MOTION:
+            raise InputError(f"the object motion target {self.target.tolist()}: expected finite numbers of at most "
+                             f"{MAX_MOTION:g} (m, rad)")
         if not np.any(self.target):
             raise InputError("the object motion target is zero: nothing to steer")
         self.description = f"object motion du = {self.target.tolist()}"
@@ -179,8 +183,9 @@ class ForcePattern(_Goal):
         self.target, self.fc0 = np.asarray(target, dtype=float), np.asarray(fc0, dtype=float)
         if self.target.shape != self.fc0.shape:
             raise InputError(f"the force pattern has {self.target.size} entries; expected c = {self.fc0.size}")
-        if not np.all(np.isfinite(self.target)):
-            raise InputError(f"the force pattern has non-finite entries: {self.target.tolist()}")
+        if not np.all(np.isfinite(self.target)) or np.max(np.abs(self.target)) > MAX_FORCE:
+            raise InputError(f"the force pattern {self.target.tolist()}: expected finite numbers of at most "
+                             f"{MAX_FORCE:g} (N, N m)")
         self.size = max(float(np.linalg.norm(self.target - self.fc0)), 1e-300)
         self.description = f"contact forces toward {np.round(self.target, 6).tolist()} (internal forces)"
 
@@ -279,8 +284,8 @@ class LoadPath(_Goal):
 
     def __init__(self, dw):
         self.dw = np.asarray(dw, dtype=float)
-        if not np.all(np.isfinite(self.dw)):
-            raise InputError(f"the load has non-finite entries: {self.dw.tolist()}")
+        if not np.all(np.isfinite(self.dw)) or np.max(np.abs(self.dw)) > MAX_FORCE:
+            raise InputError(f"the load dw {self.dw.tolist()}: expected finite numbers of at most {MAX_FORCE:g} (N, N m)")
         if not np.any(self.dw):
             raise InputError("the load path is zero: nothing to steer")
         self.description = f"external load dw = {np.round(self.dw, 6).tolist()}"
@@ -324,8 +329,10 @@ def goal_of(manifold: Manifold, *, target_u=None, target_margin=None, target_fc=
     if load is not None:
         if not np.any(mf.w0):
             raise InputError("the reference carries no external load (w0 = -G fc = 0): give the load as target_w")
-        if not np.isfinite(load) or load == 1:
-            raise InputError(f"the load factor is {load!r}; expected a finite number other than 1 (the reference)")
+        largest = MAX_FORCE / float(np.max(np.abs(mf.w0)))
+        if not np.isfinite(load) or load == 1 or abs(load - 1.0) > largest:
+            raise InputError(f"the load factor is {load!r}; expected a number other than 1 (the reference), of at most "
+                             f"{largest:.3g} (a load of {MAX_FORCE:g} N)")
         return LoadPath((load - 1.0) * mf.w0)
     return LoadPath(target_w)
 

@@ -119,10 +119,10 @@ class Validation:
         for c in self.cases:
             for v, order in c.order.items():
                 errs = c.relative_error.get(v)
-                if (errs is not None and order is None and len(c.amplitudes) > 1 and errs[-1] > WRONG_ERROR
+                if (errs is not None and order is None and errs[-1] > WRONG_ERROR
                         and c.share.get(v, 1.0) >= SMALL_SHARE):
-                    out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, "
-                               "within the replay's resolution")
+                    why = "within the replay's resolution" if len(c.amplitudes) > 1 else "one amplitude: no order to fit"
+                    out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, {why}")
         return out
 
     def worst_order(self) -> float | None:
@@ -181,9 +181,13 @@ class Validation:
         if wrong:
             lines.append(f"verdict: the prediction disagrees with the replay ({len(wrong)} variable(s) converge with "
                          f"order < {WRONG_ORDER:g} at errors above {WRONG_ERROR:g})")
+        elif unconfirmed and all(c.amplitudes and len(c.amplitudes) < 2 for c in self.cases):
+            lines.append(f"verdict: one amplitude cannot confirm the prediction ({len(unconfirmed)} variable(s) with errors "
+                         f"above {WRONG_ERROR:g}, and no convergence order to tell a linearization's second-order error "
+                         "from a wrong model: give two or more --amplitudes)")
         elif unconfirmed:
             lines.append(f"verdict: the replay cannot confirm the prediction ({len(unconfirmed)} variable(s) with errors "
-                         f"above {WRONG_ERROR:g} within its resolution"
+                         f"above {WRONG_ERROR:g} within its resolution or at one amplitude"
                          + (": the creep their inputs add in MuJoCo" if self.mode in ("contacts", "mujoco") else "") + ")")
         else:
             lines.append("verdict: the prediction agrees with the replay (no variable converges with order < "

@@ -1,0 +1,238 @@
+"""The second hostile corpus (steer, optimize, quality, batch configurations and --resume, signals,
+view): each case is one clear line (exit 2) naming the input, or works and says what it could not
+do; a resumed output never mixes runs; a killed driver takes its workers along. A table per kind."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_hostile import one_line
+
+from graspkit.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "models"
+SEED = MODELS / "seed_power_grasp.toml"
+TRIPOD = MODELS / "tripod_hand.toml"
+
+CLI_CASES = [
+    (["steer", SEED, "--target-u", "nan,0,0"], "the object motion target [nan, 0.0, 0.0]: expected finite numbers"),
+    (["steer", SEED, "--target-u", "1e300,0,0"], "expected finite numbers of at most 1000 (m, rad)"),
+    (["steer", SEED, "--target-w", "1e300,0,0"], "the load dw [1e+300, 0.0, 0.0]: expected finite numbers of at most"),
+    (["steer", SEED, "--target-fc", "nan,0,0,0,0,0,0,0"], "the force pattern [nan"),
+    (["steer", TRIPOD, "--load", "1e300"], "the load factor is 1e+300"),
+    (["steer", SEED, "--target-u", "0,0,0.1", "--png", "{tmp}/missing/x.png"], "the folder {tmp}/missing does not exist"),
+    (["report", SEED, "-o", "{tmp}/missing/r.html"], "the folder {tmp}/missing does not exist"),
+    (["optimize", SEED, "--dw", "nan,0,0"], "--dw nan,0,0: expected finite numbers"),
+    (["batch", SEED, "-o", "{tmp}/r.parquet", "--workers", "100000"], "--workers 100000: expected a whole number from 1 to"),
+    (["batch", SEED, "-o", "{tmp}/r.parquet", "--row-budget", "inf"], "--row-budget inf: expected positive seconds"),
+    (["view", "{tmp}/fake.rrd", "--web"], "not a Rerun recording"),
+]
+
+
+@pytest.mark.parametrize("argv, words", CLI_CASES, ids=lambda v: " ".join(map(str, v))[:48] if isinstance(v, list) else "")
+def test_bad_command_lines_are_one_line_before_any_work(tmp_path, capsys, argv, words):
+    (tmp_path / "fake.rrd").write_text("not a recording\n")
+    argv = [str(a).replace("{tmp}", str(tmp_path)) for a in argv]
+    start = time.perf_counter()
+    line = one_line(capsys, argv)
+    assert words.replace("{tmp}", str(tmp_path)) in line, line
+    assert time.perf_counter() - start < 60  # refused before the path, the report or the batch ran
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fake.rrd"]  # nothing written
+
+
+def _matrix(path: Path, **arrays) -> Path:
+    np.savez(path, **arrays)
+    return path
+
+
+def _kinematics(rng, c=9):
+    return rng.normal(size=(6, c)), rng.normal(size=(c, 5))
+
+
+QUALITY_CASES = {
+    "G with NaN": (lambda G, J: {"G": np.where(np.arange(G.size).reshape(G.shape) == 0, np.nan, G), "J": J,
+                                 "contact_sizes": [3, 3, 3]}, "array G has non-finite entries"),
+    "S with the wrong row count": (lambda G, J: {"G": G, "J": J, "S": np.ones((4, 2)), "contact_sizes": [3, 3, 3]},
+                                   "S (4, 2) must have one row per hand joint: J has 5 columns"),
+    "NaN contact sizes": (lambda G, J: {"G": G, "J": J, "contact_sizes": [3.0, np.nan, 3.0]},
+                          "contact_sizes [3.0, nan, 3.0] must be whole numbers"),
+    "contact sizes short of G": (lambda G, J: {"G": G, "J": J, "contact_sizes": [3, 3]}, "summing to G's 9 columns"),
+    "no contact sizes": (lambda G, J: {"G": G, "J": J}, "no array contact_sizes"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(QUALITY_CASES))
+def test_bad_quality_inputs_are_one_line(tmp_path, capsys, case):
+    make, words = QUALITY_CASES[case]
+    G, J = _kinematics(np.random.default_rng(0))
+    path = _matrix(tmp_path / "m.npz", **make(G, J))
+    assert words in one_line(capsys, ["quality", path, "--mu", "0.5"])
+
+
+def test_quality_of_a_grasp_whose_G_lacks_row_rank_is_no_closure(tmp_path, capsys):
+    G, J = _kinematics(np.random.default_rng(0))
+    G[5] = 0.0  # no contact resists the object's last motion
+    path = _matrix(tmp_path / "m.npz", G=G, J=J, contact_sizes=[3, 3, 3])
+    assert main(["quality", str(path), "--mu", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "epsilon 0, volume 0, force closure no" in out and "G is not of full row rank (5 of 6)" in out
+    assert "no array 'normals' in the file" in out  # the cones' frames are a guess: said
+
+
+def _seed_qpos(n: int) -> np.ndarray:
+    from graspkit.scene.mjcf import compile_mjcf
+    from graspkit.scene.spec import load_spec
+
+    m = compile_mjcf(load_spec(SEED).mjcf)
+    q = np.tile(m.key_qpos[0], (n, 1))
+    q[1:, 3:] += np.random.default_rng(1).normal(scale=1e-4, size=(n - 1, 8))
+    return q
+
+
+def _configs(tmp_path, name: str, make) -> Path:
+    from graspkit.scene.grasp import load_grasp
+
+    joints = load_grasp(SEED, progress=lambda s: None).joints
+    path = tmp_path / name
+    make(path, joints)
+    return path
+
+
+def _bool_parquet(path, joints):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pq.write_table(pa.table({joints[0]: pa.array([True, False])}), path)
+
+
+CONFIG_CASES = {
+    "bool.parquet": (_bool_parquet, "column 'f1j1' holds bool; expected numbers"),
+    "twice.csv": (lambda p, j: p.write_text(f"{j[0]},{j[0]}\n0.1,0.2\n"), "f1j1 appear more than once in the header"),
+    "bool.npz": (lambda p, j: np.savez(p, qpos=np.ones((2, 3), bool)), "array 'qpos' holds booleans"),
+    "truncated.npz": (lambda p, j: p.write_bytes(b"PK\x03\x04" + b"\0" * 20), "not a readable .npz archive"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CONFIG_CASES))
+def test_bad_configuration_files_are_one_line(tmp_path, capsys, name):
+    make, words = CONFIG_CASES[name]
+    path = _configs(tmp_path, name, make)
+    assert words in one_line(capsys, ["batch", SEED, path, "-o", tmp_path / "r.parquet"])
+
+
+def _first_run(tmp_path, suffix: str) -> tuple[Path, Path]:
+    configs = tmp_path / "c.npz"
+    np.savez(configs, qpos=_seed_qpos(3))
+    out = tmp_path / f"r{suffix}"
+    assert main(["batch", str(SEED), str(configs), "-o", str(out), "--workers", "1"]) == 0
+    return configs, out
+
+
+def _other_spec_same_name(tmp_path, configs, out):
+    other = tmp_path / "other"
+    other.mkdir()
+    text = SEED.read_text().replace('mjcf = "', f'mjcf = "{MODELS}/', 1).replace("kc = 10.0", "kc = 20.0")
+    (other / SEED.name).write_text(text)
+    return [str(other / SEED.name), str(configs)]
+
+
+def _other_configs(tmp_path, configs, out):
+    np.savez(configs, qpos=_seed_qpos(4)[1:])
+    return [str(SEED), str(configs)]
+
+
+def _no_fingerprint(tmp_path, configs, out):
+    if out.suffix == ".npz":
+        with np.load(out) as data:
+            cols = {k: data[k] for k in data.files if not k.startswith("graspkit_")}
+        np.savez(out, **cols)
+    else:
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(out)
+        pq.write_table(table.replace_schema_metadata(None), out)
+    return [str(SEED), str(configs)]
+
+
+def _string_config(tmp_path, configs, out):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out)
+    i = table.column_names.index("config")
+    pq.write_table(table.set_column(i, "config", pa.array([str(x) for x in table.column("config").to_pylist()])), out)
+    return [str(SEED), str(configs)]
+
+
+def _truncated(tmp_path, configs, out):
+    out.write_bytes(out.read_bytes()[:100])
+    return [str(SEED), str(configs)]
+
+
+RESUME_CASES = [
+    ("another spec of the same name", ".parquet", _other_spec_same_name, "changed since: seed_power_grasp.toml"),
+    ("other configurations", ".npz", _other_configs, "changed since: seed_power_grasp.toml"),
+    ("a file without fingerprint", ".npz", _no_fingerprint, "carries no graspkit fingerprint"),
+    ("a Parquet file without fingerprint", ".parquet", _no_fingerprint, "carries no graspkit fingerprint"),
+    ("a string config column", ".parquet", _string_config, "its columns differ from this run's"),
+    ("a truncated .npz", ".npz", _truncated, "not a readable .npz archive"),
+]
+
+
+@pytest.mark.parametrize("case, suffix, edit, words", RESUME_CASES, ids=[c[0] for c in RESUME_CASES])
+def test_a_resumed_output_must_be_this_runs(tmp_path, capsys, case, suffix, edit, words):
+    configs, out = _first_run(tmp_path, suffix)
+    capsys.readouterr()
+    before = out.read_bytes()
+    argv = ["batch", *edit(tmp_path, configs, out), "-o", str(out), "--resume"]
+    edited = out.read_bytes()
+    assert words in one_line(capsys, argv)
+    assert out.read_bytes() == edited and (edited == before or case != "other configurations")  # left as it was
+
+
+def test_resuming_this_runs_output_keeps_its_rows(tmp_path, capsys):
+    configs, out = _first_run(tmp_path, ".parquet")
+    capsys.readouterr()
+    assert main(["batch", str(SEED), str(configs), "-o", str(out), "--resume"]) == 0
+    assert "3 from the earlier run kept" in capsys.readouterr().err
+
+
+def test_one_amplitude_above_the_threshold_does_not_agree(capsys):
+    assert main(["validate", str(SEED), "--amplitudes", "0.3"]) == 1
+    out = capsys.readouterr().out
+    assert "verdict: one amplitude cannot confirm the prediction" in out and "agrees" not in out.splitlines()[-1]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_killed_batch_driver_takes_its_workers_along(tmp_path):
+    configs = tmp_path / "c.npz"
+    np.savez(configs, qpos=_seed_qpos(4000))
+    cmd = [sys.executable, "-m", "graspkit", "batch", str(SEED), str(configs), "-o", str(tmp_path / "r.parquet"),
+           "--workers", "2"]
+    driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    try:
+        workers = []
+        for _ in range(300):
+            time.sleep(0.1)
+            out = subprocess.run(["pgrep", "-P", str(driver.pid)], capture_output=True, text=True).stdout.split()
+            workers = [int(p) for p in out]
+            if len(workers) >= 2:
+                break
+        assert len(workers) >= 2, "the pool's workers did not start"
+        os.kill(driver.pid, signal.SIGKILL)
+        driver.wait(timeout=10)
+        for _ in range(100):
+            alive = [p for p in workers if os.path.exists(f"/proc/{p}") and "Z" not in Path(f"/proc/{p}/stat").read_text().split()[2]]
+            if not alive:
+                break
+            time.sleep(0.1)
+        assert not alive, f"workers {alive} outlived their killed driver"
+    finally:
+        if driver.poll() is None:
+            driver.kill()
