@@ -67,10 +67,22 @@ def cmd_batch(args) -> int:
 def view_command(path: str, *, web: bool, port: int = 9090, grpc_port: int = 9876) -> list[str]:
     """The ``rerun`` command that opens ``path``; with ``web``, a web viewer on 127.0.0.1:``port``
     fed by a recording server on 127.0.0.1:``grpc_port``."""
-    cmd = [sys.executable, "-m", "rerun", path]
+    cmd = [_rerun_binary() or sys.executable, *([] if _rerun_binary() else ["-m", "rerun"]), path]
     if web:
         cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
     return cmd
+
+
+def _rerun_binary() -> str | None:
+    """The viewer's executable, run directly so that it dies with graspkit (``python -m rerun``
+    starts it as a child of its own, which outlives a killed parent); None: through Python."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("rerun_cli")
+    if os.environ.get("RERUN_CLI_PATH") or spec is None or not spec.origin or not sys.platform.startswith("linux"):
+        return os.environ.get("RERUN_CLI_PATH") or None
+    exe = os.path.join(os.path.dirname(spec.origin), "rerun")
+    return exe if os.access(exe, os.X_OK) else None
 
 
 #: the commands that may draw with MuJoCo's offscreen renderer (io.render): only they set up EGL

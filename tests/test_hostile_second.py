@@ -236,3 +236,55 @@ def test_a_killed_batch_driver_takes_its_workers_along(tmp_path):
     finally:
         if driver.poll() is None:
             driver.kill()
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _descendants(pid: int) -> list[int]:
+    out = [int(p) for p in subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()]
+    return out + [d for c in out for d in _descendants(c)]
+
+
+def _alive(pids) -> list[int]:
+    return [p for p in pids if os.path.exists(f"/proc/{p}") and Path(f"/proc/{p}/stat").read_text().split()[2] != "Z"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_killed_view_takes_its_viewer_along(tmp_path):
+    """Once the web viewer answers on its port, SIGKILL graspkit view: every process under it ends."""
+    import socket
+
+    pytest.importorskip("rerun")
+    rrd = tmp_path / "v.rrd"
+    assert main(["validate", str(SEED), "--amplitudes", "0.01,0.001", "--rrd", str(rrd)]) == 0
+    port = _free_port()
+    cmd = [sys.executable, "-m", "graspkit", "view", str(rrd), "--web", "--port", str(port), "--grpc-port", str(_free_port())]
+    view = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    try:
+        for _ in range(300):
+            time.sleep(0.1)
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+        else:
+            pytest.fail("the web viewer did not answer on its port")
+        tree = _descendants(view.pid)
+        assert tree
+        os.kill(view.pid, signal.SIGKILL)
+        view.wait(timeout=10)
+        for _ in range(100):
+            if not _alive(tree):
+                break
+            time.sleep(0.1)
+        assert not _alive(tree), f"viewer processes {_alive(tree)} outlived a killed graspkit view"
+    finally:
+        if view.poll() is None:
+            view.kill()
+        for p in _alive(_descendants(view.pid)):
+            os.kill(p, signal.SIGKILL)

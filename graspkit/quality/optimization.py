@@ -37,6 +37,8 @@ from ..errors import GraspkitError, InputError
 __all__ = ["ForceOptimum", "InputLimits", "optimize_forces", "vcost", "METHODS"]
 
 METHODS = ("socp", "barrier")
+#: the KKT residual above which an SOCP optimum is not certified (relative to the force scale)
+CERTIFIED = 1e-3
 
 
 @dataclass(frozen=True)
@@ -166,6 +168,9 @@ def optimize_forces(fc_base: np.ndarray, E: np.ndarray, cones, *, fmin: float = 
                 + ("; the socp method keeps the inputs within them" if method == "barrier" else ""))
     elif feasible and limits is not None and limits.active(y):
         note = f"at the optimum the hand is at the end of a range: {', '.join(limits.active(y))}"
+    if feasible and kkt is not None and kkt > CERTIFIED:
+        note = (f"every contact is inside its cone, but the solver's optimum is not certified (KKT residual {kkt:.2g} "
+                f"> {CERTIFIED:g}): a larger smallest margin may exist" + (f"; {note}" if note else ""))
     return ForceOptimum(method, y, fc, fb, before, margins, fn, feasible, fmin, fmax, kkt, cost, note)
 
 
