@@ -288,3 +288,15 @@ def test_a_killed_view_takes_its_viewer_along(tmp_path):
             view.kill()
         for p in _alive(_descendants(view.pid)):
             os.kill(p, signal.SIGKILL)
+
+
+def test_a_singular_H_O_is_zero_distance_and_infinite_uniformity():
+    """Two joints that move the contacts identically: H_O = G^+ J has rank 5 of 6, its smallest
+    singular value is rounding (1e-16), and the indices say 0 and inf, not 1e-31 and 1e32."""
+    from graspkit.quality.indices import quality_indices
+
+    G, J = _kinematics(np.random.default_rng(3))
+    J = np.hstack([J, J[:, :1]])  # 6 joints, the last a copy of the first
+    q = quality_indices(G, J)
+    assert q.distance_singular_configuration == 0.0 and q.uniform_transformation == float("inf")
+    assert q.manipulability_ellipsoid_volume == 0.0

@@ -50,7 +50,9 @@ def quality_indices(G: np.ndarray, J: np.ndarray) -> QualityIndices:
                          "motions are not all seen by the contacts, and the indices on G^+ are undefined")
     HO = np.linalg.solve(G @ G.T, G @ J)
     sh = np.linalg.svd(HO, compute_uv=False)
-    full = sh.size == HO.shape[0] and sh[-1] > 0
+    # H_O of full row rank by the SVD's own rounding: below it a singular value is 0, not noise
+    zero = max(HO.shape) * np.finfo(float).eps * (float(sh[0]) if sh.size else 0.0)
+    full = sh.size == HO.shape[0] and sh[-1] > zero
     smin = float(sh[-1]) if full else 0.0
     return QualityIndices(
         min_singular_value_G=float(sg[-1]),

@@ -110,8 +110,13 @@ def _contact_wrenches(G, cones, edges, L) -> list[np.ndarray]:
     return out
 
 
+#: one tolerance, relative to the largest wrench, for both what the wrenches span (a flat hull) and
+#: force closure (epsilon above it): a hull the rank test calls full is not then called flat by epsilon
+FLAT = 1e-10
+
+
 def _hull_measures(points: np.ndarray, dim: int) -> tuple[float, float, str | None]:
-    rank = np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-10 * max(1.0, float(np.abs(points).max())))
+    rank = np.linalg.matrix_rank(points - points.mean(axis=0), tol=FLAT * max(1.0, float(np.abs(points).max())))
     if rank < dim:
         return 0.0, 0.0, f"the contact wrenches span only {rank} of the {dim} wrench dimensions: no force closure"
     hull = scipy.spatial.ConvexHull(points)
@@ -150,4 +155,4 @@ def wrench_space(G: np.ndarray, cones, *, norm: str = "L1", edges: int = 8, leng
             except scipy.spatial.QhullError:  # still flat: keep every point
                 points = candidates
     epsilon, volume, note = _hull_measures(points, dim)
-    return WrenchSpace(norm, epsilon, volume, epsilon > 1e-12 * max(1.0, float(np.abs(points).max())), edges, L, note)
+    return WrenchSpace(norm, epsilon, volume, epsilon > FLAT * max(1.0, float(np.abs(points).max())), edges, L, note)
