@@ -98,11 +98,16 @@ def test_render_draws_the_grasp_with_forces(tmp_path):
 
 def test_view_command_and_errors(tmp_path, capsys, monkeypatch):
     cmd = view_command("x.rrd", web=True, port=9091)
-    assert cmd[:3] == [sys.executable, "-m", "rerun"] and "--bind" in cmd and "127.0.0.1" in cmd
+    direct = cmd[0].endswith("rerun_cli/rerun") and cmd[1] == "x.rrd"  # the viewer itself: it dies with graspkit
+    assert (direct or cmd[:3] == [sys.executable, "-m", "rerun"]) and "--bind" in cmd and "127.0.0.1" in cmd
+    assert direct or not sys.platform.startswith("linux")
     assert viewer_url(9091, 9877) == "http://127.0.0.1:9091/?url=rerun+http://127.0.0.1:9877/proxy"
     assert main(["view", str(tmp_path / "none.rrd")]) == 2
     assert "no such recording" in capsys.readouterr().err
     (tmp_path / "r.rrd").write_bytes(b"")
+    assert main(["view", str(tmp_path / "r.rrd")]) == 2
+    assert "not a Rerun recording" in capsys.readouterr().err
+    (tmp_path / "r.rrd").write_bytes(b"RRF2" + bytes(12))
     monkeypatch.delenv("DISPLAY", raising=False)
     assert main(["view", str(tmp_path / "r.rrd")]) == 2
     assert "--web" in capsys.readouterr().err

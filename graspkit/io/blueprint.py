@@ -2,8 +2,8 @@
 3D camera framed on the hand and object, a legend of the arrows' colours, and the validation's
 convergence plot drawn as a log-log chart (a 2D view that needs no timeline choosing).
 
-- validate: the 3D view large and first; beside it the convergence plot (relative error against
-  amplitude, one line per variable and case, the expected slope 2 drawn beside them), the
+- validate: the 3D view large and first; beside it the convergence plot (the error |sim - pred|
+  against amplitude, one line per variable and case, the expected slope 2 drawn beside them), the
   residual of every replay in tabs per case, the text log and the legend;
 - animate: the 3D view and the pattern's amplitude side by side;
 - steer: the 3D view and the friction margins along the path (timeline ``step``);
@@ -60,7 +60,7 @@ def validation_blueprint(cases: list[str], eye):
 
     residuals = [rrb.TimeSeriesView(origin=f"residual/{_escape(c)}", name=f"residual {c}") for c in cases]
     side = rrb.Vertical(
-        rrb.Spatial2DView(origin="convergence", name="convergence: log10 relative error vs log10 amplitude"),
+        rrb.Spatial2DView(origin="convergence", name="convergence: log10 |sim - pred| vs log10 amplitude (slope 2 expected)"),
         rrb.Tabs(*residuals, name="residual per case") if residuals else rrb.TextLogView(origin="log"),
         rrb.Tabs(rrb.TextLogView(origin="log", name="log"), rrb.TextDocumentView(origin="legend", name="legend")),
         row_shares=[3, 2, 2],
@@ -106,15 +106,14 @@ def _escape(label: str) -> str:
 
 def log_convergence(rec, validation) -> None:
     """The convergence plot as static 2D geometry under ``convergence``: a box of 160 x 100 units
-    spanning log10 amplitude (x) and log10 relative error (y, up), a line per case and variable,
-    the slope-2 line through the largest error at the largest amplitude, and labelled ticks."""
+    spanning log10 amplitude (x) and log10 |sim - pred| (y, up; the printed order is its slope), a
+    line per case and variable, the slope-2 line through the largest error at the largest
+    amplitude, and labelled ticks."""
     import rerun as rr
 
-    series = [(case.label, v, np.asarray(case.amplitudes, float), np.asarray(errs, float))
-              for case in validation.cases for v, errs in case.relative_error.items() if errs is not None]
-    series = [(c, v, a, e) for c, v, a, e in series if np.all(e > 0) and np.all(np.isfinite(e))]
+    series = validation.error_series()
     if not series:
-        rec.log("convergence/note", rr.TextDocument("no relative errors to plot (every prediction negligible)"),
+        rec.log("convergence/note", rr.TextDocument("no errors to plot (every replay matched its prediction exactly)"),
                 static=True)
         return
     la = np.log10(np.concatenate([a for *_, a, _ in series]))

@@ -82,10 +82,10 @@ def _camera(cloud: np.ndarray, planar: bool, *, distance: float = 2.6) -> mujoco
 
 def render_grasp(grasp, path: str | Path, *, width: int = 960, height: int = 720, force: bool = False) -> Path:
     """Render ``grasp`` (a :class:`~graspkit.scene.grasp.Grasp`) to a PNG at ``path``: each
-    contact's frame (n red, t1 green, t2 blue; every axis drawn from the contact point away from
-    the object, so the normal shows reversed), its preload (orange, an arrow ending on the contact
-    from outside), the hand and object see-through so that nothing hides them, and the camera
-    framed on the object and the contacts."""
+    contact's normal (red, drawn out of the object) and tangents (t1 green, t2 blue;
+    :func:`contact_axes`), its preload (orange, an arrow ending on the contact from outside), the
+    hand and object see-through so that nothing hides them, and the camera framed on the object
+    and the contacts."""
     path = _output(path, force)
     _save(grasp_image(grasp, width=width, height=height), path)
     return path
@@ -111,18 +111,36 @@ def grasp_image(grasp, *, width: int = 960, height: int = 720):
     forces = np.array([c.frame @ (c.B.T @ np.asarray(info.preload))[:3] for c, info in zip(grasp.material, grasp.contacts)])
     axis, width_ = 0.25 * span, 0.015 * span
     tails = points - scale * forces
-    tips = [p + axis * a * (-1.0 if a @ n > 0 else 1.0) for c, p, n in zip(grasp.material, points, normals) for a in c.frame.T]
+    axes = [contact_axes(c.frame, n) for c, n in zip(grasp.material, normals)]
+    tips = [p + axis * a for p, ax_ in zip(points, axes) for a in ax_]
     cam = _camera(np.vstack([points, hands, centre - radius, centre + radius, tails, tips]), grasp.spec.planar, distance=2.2)
     renderer.update_scene(d, camera=cam)
-    for c, p, n, F in zip(grasp.material, points, normals, forces):
-        for k, rgba in enumerate(((1, 0.1, 0.1, 1), (0.1, 0.8, 0.1, 1), (0.1, 0.3, 1, 1))):
-            a = c.frame[:, k]
-            _arrow(renderer.scene, p, p + axis * a * (-1.0 if a @ n > 0 else 1.0), 0.5 * width_, rgba)
+    for p, ax_, F in zip(points, axes, forces):
+        side = 1.5 * width_ * ax_[1]  # the normal beside the preload's arrow, which a normal force runs along
+        _arrow(renderer.scene, p + side, p + side + axis * ax_[0], 0.5 * width_, (1, 0.1, 0.1, 1))
+        for a, rgba in zip(ax_[1:], ((0.1, 0.8, 0.1, 1), (0.1, 0.3, 1, 1))):
+            _arrow(renderer.scene, p, p + axis * a, 0.5 * width_, rgba)
         _arrow(renderer.scene, p - scale * F, p, width_, (1, 0.55, 0, 1))
     image = renderer.render()
     renderer.close()
-    return _with_legend(image, "contact frames: n red, t1 green, t2 blue (drawn away from the object);  "
-                               "preload: orange, ending on its contact")
+    return _with_legend(image, "contact normal: red, out of the object (reversed), beside the preload; tangents t1 "
+                               "green, t2 blue;  preload: orange, ending on its contact")
+
+
+def contact_axes(frame: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What a contact's picture draws: its ``normal`` reversed (out of the object: inside it,
+    behind the see-through object, it would not show), and two tangents, the frame's first two
+    axes across the normal (its own t1, t2 where the frame is the contact frame; world axes made
+    tangent where fc is in world axes)."""
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    tangents = []
+    for a in np.asarray(frame, float).T:
+        t = a - (a @ n) * n - sum((a @ u) * u for u in tangents)
+        if np.linalg.norm(t) > 1e-6 and len(tangents) < 2:
+            tangents.append(t / np.linalg.norm(t))
+    if len(tangents) < 2:  # frame columns along n only: complete the right-handed set
+        tangents.append(np.cross(n, tangents[0]))
+    return -n, tangents[0], tangents[1]
 
 
 def _with_legend(pixels, text: str):
@@ -194,6 +212,9 @@ def filmstrip(manifold, shots, width: int, height: int):
     m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.6)  # see-through: no arrow hides behind a body
     d = mujoco.MjData(m)
     fmax = max(float(np.max(np.abs(manifold.fc0 + values["fc"]))) for values, _, _ in shots) or 1.0
+    obj = manifold.grasp.scene.object_body
+    geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == obj]
+    radius = max(float(np.max(m.geom_rbound[geoms])) if geoms else 0.0, 1e-3)
     states, cloud = [], []
     for values, caption, margins in shots:
         d.qpos[:] = manifold.qpos_ref
@@ -202,7 +223,8 @@ def filmstrip(manifold, shots, width: int, height: int):
         mujoco.mj_forward(m, d)
         contact_points, forces = _world_forces(manifold, d, manifold.fc0 + values["fc"])
         states.append((caption, margins, d.qpos.copy(), contact_points, forces))
-        cloud.append(np.vstack([contact_points, d.xpos[1:]]))
+        # framed on the object and its contacts (not every body: a forearm or a mount far away)
+        cloud.append(np.vstack([contact_points, d.xpos[obj] - radius, d.xpos[obj] + radius]))
     cloud = np.vstack(cloud)
     span = max(float(np.max(np.ptp(cloud, axis=0))), 1e-3)
     scale = 0.25 * span / fmax

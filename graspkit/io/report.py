@@ -50,30 +50,34 @@ def _png(image) -> bytes:
 
 
 def convergence_png(validation) -> bytes:
-    """The convergence plot: relative error against amplitude on log-log axes, a line per case and
-    variable (a colour per variable), and the expected slope 2 beside them."""
+    """The convergence plot: each case's and variable's error |sim - pred| against amplitude on
+    log-log axes (a colour per variable, a marker per case, both in the legend), whose slope is
+    the order the text prints, and the expected slope 2 beside them."""
     plt = _require_matplotlib()
+    from matplotlib.lines import Line2D
+
     fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=110)
-    names = sorted({v for c in validation.cases for v, e in c.relative_error.items() if e is not None})
+    series = validation.error_series()
+    names = sorted({v for _, v, _, _ in series})
+    cases = list(dict.fromkeys(c for c, _, _, _ in series))
     colors = {v: plt.cm.tab10(i % 10) for i, v in enumerate(names)}
-    top, amax, amin = 0.0, 0.0, np.inf
-    for case in validation.cases:
-        a = np.asarray(case.amplitudes, float)
-        for v, errs in case.relative_error.items():
-            e = np.asarray(errs, float) if errs is not None else None
-            if e is None or not np.all(e > 0):
-                continue
-            ax.loglog(a, e, "o-", color=colors[v], lw=1.4, ms=4, alpha=0.85,
-                      label=v if v not in ax.get_legend_handles_labels()[1] else None)
-            top, amax, amin = max(top, e.max()), max(amax, a.max()), min(amin, a.min())
-    if top > 0:
+    markers = {c: "os^vD<>ph*"[i % 10] for i, c in enumerate(cases)}
+    for case, v, a, e in series:
+        ax.loglog(a, e, "-", marker=markers[case], color=colors[v], lw=1.2, ms=4, alpha=0.85)
+    handles = [Line2D([], [], color=colors[v], lw=2, label=f"d{v}") for v in names]
+    handles += [Line2D([], [], color="0.35", marker=markers[c], ls="none", label=c) for c in cases[:10]]
+    if series:
+        top = max(e.max() for *_, e in series)
+        amax = max(a.max() for _, _, a, _ in series)
+        amin = min(a.min() for _, _, a, _ in series)
         a = np.array([amin, amax])
-        ax.loglog(a, top * (a / amax) ** 2, "k--", lw=1.2, label="slope 2 (expected)")
-    ax.set_xlabel("amplitude")
-    ax.set_ylabel("relative error |sim - pred| / |pred|")
-    ax.set_title("validation: the prediction's error shrinks as amplitude squared")
+        ax.loglog(a, 3 * top * (a / amax) ** 2, "k--", lw=1.4)  # above every line, not over one
+        handles.append(Line2D([], [], color="k", ls="--", label="slope 2 (expected)"))
+    ax.set_xlabel("amplitude of the input")
+    ax.set_ylabel("error |sim - pred| (each variable in its unit)")
+    ax.set_title("validation: the error's slope is the order printed (2 expected)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
+    ax.legend(handles=handles, fontsize=7, ncol=3, loc="lower right")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")

@@ -125,6 +125,18 @@ class Validation:
                     out.append(f"{c.label} d{v}: relative error {errs[-1]:.2e} at amplitude {c.amplitudes[-1]:g}, {why}")
         return out
 
+    def error_series(self) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
+        """(case, variable, amplitudes, |sim - pred|) of every variable whose errors are positive:
+        what the convergence plots draw; the slope of log error against log amplitude is the
+        printed order (2 for a correct linearization)."""
+        out = []
+        for c in self.cases:
+            for v, errs in c.absolute_error.items():
+                e = np.asarray(errs, float)
+                if e.size and np.all(e > 0) and np.all(np.isfinite(e)):
+                    out.append((c.label, v, np.asarray(c.amplitudes, float), e))
+        return out
+
     def worst_order(self) -> float | None:
         orders = [o for c in self.cases for o in c.order.values() if o is not None]
         return min(orders) if orders else None
