@@ -147,6 +147,20 @@ def test_an_adaptive_synergy_is_driven_through_its_tendon_actuators_ctrl():
     assert max(case.relative_error["q"]) < 0.05
 
 
+def test_a_rigid_chain_read_from_joint_couplings_is_driven_through_its_synergy_joints_servos():
+    """The seed hand's distal joints follow their third joints through joint equalities (soft in
+    MuJoCo) and the six other joints are servos: their ctrl are the chain's dsigma_r, so MuJoCo
+    moves the whole coupled hand (graspkit's rigid model of it is not the replay's hand)."""
+    grasp = load_grasp(MODELS / "seed_coupled_joints.toml", **QUIET)
+    replay = MujocoReplay(grasp)
+    names = [mujoco.mj_id2name(replay.model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in replay.inputs]
+    assert names == ["a_f1j1", "a_f1j2", "a_f1j3", "a_f2j1", "a_f2j2", "a_f2j3"]
+    assert replay.compared == ("fc", "u", "q", "tau") and not replay.rigid
+    d = replay.data
+    replay._set_inputs(np.array([0, 0, 1e-3, 0, 0, 0]))
+    assert np.isclose(d.ctrl[replay.inputs[2]] - replay.ctrl0[replay.inputs[2]], 1e-3)
+
+
 def test_what_mujocos_dry_friction_holds_at_rest_is_noted(servo_pinch):
     """The linear model has no dry friction: where MuJoCo's holds part of the hand's rest, an
     input's push below it does not move the joint, and the replay says so."""
@@ -189,7 +203,6 @@ def test_validate_mode_mujoco_on_the_command_line(servo_pinch_spec, capsys):
 SPECS = sorted(MODELS.glob("*.toml"))
 #: the bundled specs mujoco mode cannot replay, and why (each a one-line refusal)
 REFUSED = {
-    "seed_coupled_joints.toml": "ties the joints to the synergy rigidly",  # a hard synergy on rigid joints
     # servo-only model of a hand whose J0 joints MuJoCo moves through tendons: MuJoCo's hand is not
     # stable there by its linearization
     "shadow_hand_pinch_rolling.toml": "not positive definite",

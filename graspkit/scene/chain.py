@@ -238,6 +238,9 @@ def mujoco_inputs(grasp) -> list[int] | None:
     parts = grasp.model.actuation.parts
     if parts == ("adaptive_synergy",) and spec.actuation.R is None and spec.stiffness.kt is None:
         return _tendon_actuators(grasp.scene)
+    if (parts == ("hard_synergy", "compliant_synergy") and spec.stiffness.ks is None and spec.actuation.S is None
+            and not spec.actuation.function):
+        return _synergy_joint_actuators(grasp.scene)
     if forces is None or parts != ("compliant_joints", "hard_synergy"):
         return None
     acting = acting_actuators(forces)
@@ -258,12 +261,30 @@ def _tendon_actuators(scene) -> list[int] | None:
     return out
 
 
-def input_gears(m: mujoco.MjModel, actuators: list[int]) -> np.ndarray:
-    """ctrl per unit of the chain's input for each of :func:`mujoco_inputs`' actuators: a tendon
-    actuator's gear (its tension is kp gear^2 (ctrl / gear - L)), 1 for the others (the input is
-    their ctrl)."""
-    return np.array([float(m.actuator_gear[a, 0]) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_TENDON else 1.0
-                     for a in actuators])
+def _synergy_joint_actuators(scene) -> list[int] | None:
+    """The position actuator of each synergy (master) joint of the MJCF's joint couplings, in the
+    synergy's order, in the source model; None unless each has exactly one."""
+    coupling = mjcf_coupling(scene.model, scene.hand_joints, scene.qpos_ref)
+    if coupling is None or coupling.parts != ("hard_synergy", "compliant_synergy"):
+        return None
+    m, out = scene.source_model, []
+    for name in coupling.names:
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        on = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and m.actuator_trnid[a, 0] == j]
+        if len(on) != 1:
+            return None
+        out.append(on[0])
+    return out
+
+
+def input_gears(m: mujoco.MjModel, actuators: list[int], grasp=None) -> np.ndarray:
+    """ctrl per unit of the chain's input for each of :func:`mujoco_inputs`' actuators: where the
+    input is a position (a tendon motor's, a synergy joint's), the actuator's gear (its force is
+    kp gear^2 (ctrl / gear - length)); where it is MuJoCo's own input (``stiffness.kq =
+    "mujoco"``), 1 (dsigma is the ctrl)."""
+    own = grasp is not None and grasp.model.actuation.parts == ("compliant_joints", "hard_synergy")
+    return np.array([1.0 if own or (grasp is None and m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_TENDON)
+                     else float(m.actuator_gear[a, 0]) for a in actuators])
 
 
 def _kq(spec, scene, sources, forces=None):

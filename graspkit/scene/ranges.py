@@ -73,7 +73,7 @@ def input_ranges(grasp, notes: list) -> Ranges | None:
     limited = [k for k, a in enumerate(actuators) if m.actuator_ctrllimited[a]]
     if not limited:
         return None
-    gears = input_gears(m, actuators)
+    gears = input_gears(m, actuators, grasp)
     ids = [actuators[k] for k in limited]
     return _kept(limited, [float(src.ctrl[a]) for a in ids], gears[limited], [m.actuator_ctrlrange[a][0] for a in ids],
                  [m.actuator_ctrlrange[a][1] for a in ids],

@@ -91,7 +91,7 @@ class ContactReplay(Baselines, SpringReplay):
 
     def __init__(self, grasp: Grasp, *, impedance: float = 0.9, friction: float = 2.0, periods: float = PERIODS,
                  tolerance: float = SETTLE_TOLERANCE, noslip: int = NOSLIP_ITERATIONS, **kwargs):
-        if grasp.model.actuation.rigid:
+        if grasp.model.actuation.rigid and not getattr(self, "inputs", None):  # mujoco mode's MuJoCo inputs: MuJoCo's chain
             raise SimulationError(f"contacts mode replays chains on free joints; the actuation "
                                   f"{grasp.model.actuation.describe()} ties the joints to the synergy (use spring mode)")
         self.impedance, self.friction, self.noslip = impedance, friction, int(noslip)

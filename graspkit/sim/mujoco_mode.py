@@ -67,12 +67,12 @@ class MujocoReplay(ContactReplay):
 
     def __init__(self, grasp: Grasp, **kwargs):
         act = grasp.model.actuation
-        if act.rigid:
+        self.inputs = mujoco_inputs(grasp)
+        if act.rigid and self.inputs is None:
             raise SimulationError(
                 f"mujoco mode replays chains on free joints; the actuation {act.describe()} ties the joints to the "
-                "synergy rigidly, which MuJoCo's hand does not (its equalities are soft): model the hand as MuJoCo "
-                "applies it (stiffness.kq = \"mujoco\") or validate graspkit's model in spring mode")
-        self.inputs = mujoco_inputs(grasp)
+                "synergy rigidly, which MuJoCo's hand does not (its equalities are soft), and its inputs are not MuJoCo's: "
+                "model the hand as MuJoCo applies it (stiffness.kq = \"mujoco\") or validate graspkit's model in spring mode")
         if self.inputs is None and grasp.model.Kq is None:
             raise SimulationError(
                 f"mujoco mode pushes MuJoCo's hand with the chain's K_q dq_r, and the actuation {act.describe()} has "
@@ -85,7 +85,7 @@ class MujocoReplay(ContactReplay):
         super().__init__(grasp, **kwargs)
         m = self.model
         self._ctrl_in, self._act_in = [], []  # (position in dsigma, ctrl or act address, ctrl per unit input)
-        for k, (a, gear) in enumerate(zip(self.inputs or (), input_gears(m, self.inputs or []))):
+        for k, (a, gear) in enumerate(zip(self.inputs or (), input_gears(m, self.inputs or [], grasp))):
             if m.actuator_actnum[a] > 0:
                 self._act_in.append((k, int(m.actuator_actadr[a] + m.actuator_actnum[a] - 1), gear))
             else:
@@ -98,6 +98,15 @@ class MujocoReplay(ContactReplay):
         how = ("the input as the actuators' " + ("ctrl" if not self._act_in else "ctrl and activations")
                if self.inputs is not None else "the input as the chain's push K_q dq_r on MuJoCo's hand")
         self.notes.insert(1, how)
+
+    def input_torque(self, dref) -> np.ndarray:
+        """MuJoCo's: the actuators' d tau / d ctrl (B of its hand forces) times the ctrl the input gives."""
+        if self.inputs is None:
+            return super().input_torque(dref)
+        ctrl = np.zeros(self._hand.B.shape[1])
+        for k, a, gear in self._ctrl_in + self._act_in:
+            ctrl[self.inputs[k]] += gear * dref[k]
+        return self._hand.B @ ctrl
 
     # --- the model: MuJoCo's hand kept, the object graspkit's ----------------------------------------
     def _build_model(self, grasp: Grasp) -> mujoco.MjModel:

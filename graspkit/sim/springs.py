@@ -80,9 +80,10 @@ class SpringReplay:
         self.fgm = assemble_fgm(gm)
         self.reference = gm.actuation.reference
         self.nref = gm.sizes[self.reference]
-        self.rigid = gm.actuation.rigid
+        # rigid chains move in the synergy's coordinates, unless MuJoCo's hand moves them (mujoco mode's inputs)
+        self.rigid = gm.actuation.rigid and not getattr(self, "inputs", None)
         self.reduced = ReducedCoordinates(grasp, self.tau0, m.jnt_type[list(scene.hand_joints)]) if self.rigid else None
-        self.network = None if self.rigid else ActuationNetwork(self.fgm, self.tau0, grasp.synergy)
+        self.network = None if gm.actuation.rigid else ActuationNetwork(self.fgm, self.tau0, grasp.synergy)
         self._damping_and_step()
         self.tolerance = tolerance
         self.max_time = max_time if max_time is not None else 60.0 * 2 * np.pi / self.omega_min
@@ -155,10 +156,14 @@ class SpringReplay:
         if self.rigid:
             f = self.reduced.input_force(dref, contact_blocks(self.grasp.model)[2])
         else:
-            f = np.concatenate([self.network.input_torque @ dref, np.zeros(nu)])
+            f = np.concatenate([self.input_torque(dref), np.zeros(nu)])
         f[f.size - nu :] += dw
         x = self.implied_displacement(f) if f.size else 0.0
         return x if x > 0 else 1e-12 * max(float(self.model.stat.extent), 1.0)
+
+    def input_torque(self, dref) -> np.ndarray:
+        """The torque the input ``dref`` adds on the hand joints at the reference."""
+        return self.network.input_torque @ dref
 
     def implied_displacement(self, r: np.ndarray) -> float:
         """max |K_t^-1 r|: the displacement the generalized force ``r`` implies at the reference."""
