@@ -80,8 +80,7 @@ class SpringReplay:
         self.fgm = assemble_fgm(gm)
         self.reference = gm.actuation.reference
         self.nref = gm.sizes[self.reference]
-        # rigid chains move in the synergy's coordinates, unless MuJoCo's hand moves them (mujoco mode's inputs)
-        self.rigid = gm.actuation.rigid and not getattr(self, "inputs", None)
+        self.rigid = gm.actuation.rigid and not getattr(self, "inputs", None)  # unless MuJoCo's hand moves them
         self.reduced = ReducedCoordinates(grasp, self.tau0, m.jnt_type[list(scene.hand_joints)]) if self.rigid else None
         self.network = None if gm.actuation.rigid else ActuationNetwork(self.fgm, self.tau0, grasp.synergy)
         self._damping_and_step()
@@ -153,16 +152,13 @@ class SpringReplay:
     def displacement_scale(self, dw, dref) -> float:
         """|K_t^-1 f| for the generalized force f that the input adds at the reference."""
         nu = self.object_dofs.size
-        if self.rigid:
-            f = self.reduced.input_force(dref, contact_blocks(self.grasp.model)[2])
-        else:
-            f = np.concatenate([self.input_torque(dref), np.zeros(nu)])
+        f = (self.reduced.input_force(dref, contact_blocks(self.grasp.model)[2]) if self.rigid
+             else np.concatenate([self.input_torque(dref), np.zeros(nu)]))
         f[f.size - nu :] += dw
         x = self.implied_displacement(f) if f.size else 0.0
         return x if x > 0 else 1e-12 * max(float(self.model.stat.extent), 1.0)
 
-    def input_torque(self, dref) -> np.ndarray:
-        """The torque the input ``dref`` adds on the hand joints at the reference."""
+    def input_torque(self, dref) -> np.ndarray:  # on the hand joints at the reference
         return self.network.input_torque @ dref
 
     def implied_displacement(self, r: np.ndarray) -> float:
