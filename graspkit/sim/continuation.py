@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .manifold import Manifold, rounding_floor
+from .manifold import Manifold, backtrack, rounding_floor
 
 __all__ = ["Homotopy", "Bounds", "PathState", "PathError", "Tracer"]
 
@@ -190,14 +190,7 @@ class Tracer:
             if _time.perf_counter() > budget_end:
                 raise PathError(f"the wall-clock budget ran out in Newton's method at s = {s:.6g}")
             step = -scipy.linalg.lu_solve(lu[:2], f, check_finite=False)
-            t, accepted = 1.0, False
-            while t >= 1.0 / 64:
-                trial = z + t * step
-                f_trial, n_trial = self.residual(trial, s)
-                if np.isfinite(n_trial) and n_trial < (1.0 - 1e-4 * t) * norm:
-                    accepted = True
-                    break
-                t *= 0.5
+            accepted, trial, f_trial, n_trial = backtrack(lambda trial: self.residual(trial, s), z, step, norm)
             slow = not accepted or n_trial > 0.25 * norm
             if accepted:
                 z, f, norm = trial, f_trial, n_trial

@@ -45,7 +45,7 @@ from ..errors import InputError, SimulationError
 from ..scene.grasp import Grasp
 from .forces import SpringForces, refuse_rolling
 
-__all__ = ["Manifold", "Equilibrium", "EquilibriumError", "solve_equilibrium", "rounding_floor"]
+__all__ = ["Manifold", "Equilibrium", "EquilibriumError", "solve_equilibrium", "rounding_floor", "backtrack"]
 
 CORE = ("object_equilibrium", "hand_equilibrium", "contact_law")
 #: variables in which F is affine at a fixed configuration (their Jacobian columns are exact
@@ -252,6 +252,21 @@ class Manifold:
         return self.fgm.cols.sizes[self.fgm.cols.names.index(self.reference)]
 
 
+def backtrack(evaluate, x: np.ndarray, step: np.ndarray, norm: float):
+    """The first step length 1, 1/2, ..., 1/64 along ``step`` from ``x`` that reduces max|F|
+    (``evaluate(x)`` gives (F, max|F|)) by the Armijo margin: (accepted, x, F, max|F|) there, or
+    the last trial's with accepted False."""
+    t = 1.0
+    while True:
+        trial = x + t * step
+        f_trial, n_trial = evaluate(trial)
+        if np.isfinite(n_trial) and n_trial < (1.0 - 1e-4 * t) * norm:
+            return True, trial, f_trial, n_trial
+        t *= 0.5
+        if t < 1.0 / 64:
+            return False, trial, f_trial, n_trial
+
+
 def rounding_floor(jacobian_max: float, z: np.ndarray) -> float:
     """The relative residual below which Newton's method cannot go at ``z``: the rounding of
     evaluating a residual of scale 1 whose largest linear term is ``jacobian_max`` |z|."""
@@ -320,15 +335,12 @@ def solve_equilibrium(grasp: Grasp | Manifold, *, w=None, reference=None, guess=
                 f"Newton's method ran out of its wall-clock budget ({budget:g} s) after {it} iterations at relative "
                 f"residual {norm / scale:.2e} (tolerance {tol:g}); pass a larger budget")
         step = -scipy.linalg.lu_solve(lu[:2], f)
-        t, accepted = 1.0, False
-        while t >= 1.0 / 64:  # backtracking: the first step length that reduces max|F|
-            trial = x + t * step
+
+        def evaluate(trial):
             f_trial = mf.residual(trial, dw, dr)
-            n_trial = float(np.max(np.abs(f_trial)))
-            if np.isfinite(n_trial) and n_trial < (1.0 - 1e-4 * t) * norm:
-                accepted = True
-                break
-            t *= 0.5
+            return f_trial, float(np.max(np.abs(f_trial)))
+
+        accepted, trial, f_trial, n_trial = backtrack(evaluate, x, step, norm)
         slow = not accepted or n_trial > 0.25 * norm
         if accepted:
             x, f, norm = trial, f_trial, n_trial
