@@ -45,6 +45,7 @@ def _kept(index, value0, gain, lo, hi, names, notes, what) -> Ranges | None:
                      "not checked")
     if not np.any(inside):
         return None
+    lo, hi = np.minimum(lo, value0), np.maximum(hi, value0)  # on a limit to rounding: the limit is where it stands
     return Ranges(index[inside].astype(int), value0[inside], gain[inside], lo[inside], hi[inside],
                   tuple(n for n, k in zip(names, inside) if k))
 

@@ -407,8 +407,14 @@ def steer(manifold: Manifold, goal, *, steps: int = 20, tol: float = 1e-12, budg
             e, k = crossing
             if progress is not None:
                 progress(f"steering: locating the first limit ({e.name}) between s = {p.s:.6g} and {new.s:.6g}")
-            at = tracer.locate(p, new, lambda v: float(e.margins(v)[k]), end)
-            points.append(_record(mf, limits, tracer, at))
+            try:
+                at = tracer.locate(p, new, lambda v: float(e.margins(v)[k]), end)
+            except (PathError, ValueError, RuntimeError) as exc:  # the limit lies in this step: say where, roughly
+                at = p
+                if progress is not None:
+                    progress(f"steering: the limit could not be located within the step ({exc})")
+            if at is not p:
+                points.append(_record(mf, limits, tracer, at))
             stopped = f"{e.what(k, at.values)} at {100 * at.s:.4g}% of the path (s = {at.s:.12g})"
             p = at
             break
