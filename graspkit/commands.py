@@ -176,10 +176,10 @@ def _report_path(manifold, result, report):
     else:
         load = np.zeros(manifold.w0.size)
         load[0] = 3.0 * max(float(np.max(np.abs(manifold.fc0))), 1e-9)
-        goal, what = LoadPath(load), "under a load along x (no controllable object motion)"
+        goal, what = LoadPath(load), "under a load along x (no kinematic grasp displacement to move the object along)"
     report(f"steering {what}")
     path = steer(manifold, goal, budget=60.0)
-    summary = (f"steered {what}: {path.goal}; {'reached' if path.reached else 'not reached'}"
+    summary = (f"steered {what}: {path.goal} ({path.held}); {'reached' if path.reached else 'not reached'}"
                + (f"; stopped: {path.stopped}" if path.stopped else "") + f"; {len(path.points)} points "
                "(arrows: contact forces, red where a contact is within 1% of its friction cone)")
     return path_image(manifold, path, width=320, height=260), summary, []

@@ -190,7 +190,11 @@ def basis_scale(grasp, v: dict, extent: float) -> float:
     return 1.0 if not np.isfinite(alpha) else alpha
 
 
-def subspace_strip(manifold, subspace, *, width: int = 320, height: int = 260, most: int = 8):
+#: the basis vectors a subspace's strip shows at most
+STRIP_MOST = 8
+
+
+def subspace_strip(manifold, subspace, *, width: int = 320, height: int = 260, most: int = STRIP_MOST):
     """A filmstrip (PIL image) of the first ``most`` basis vectors of ``subspace``, as the paper's
     Fig. 3: the hand and object moved by alpha (dq, du) and the contact forces fc0 + alpha dfc,
     alpha chosen so that the motion (5% of the scene) or the force change (half the preload) shows."""

@@ -43,6 +43,7 @@ def _data_uri(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
+
 def _png(image) -> bytes:
     buf = io.BytesIO()
     image.save(buf, format="PNG")
@@ -91,8 +92,24 @@ def _table(header: list[str], rows: list[list]) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+def _clean(v) -> np.ndarray:
+    """``v`` with its rounding noise (below 1e-12 of its largest entry) shown as 0."""
+    v = np.asarray(v, float)
+    big = float(np.max(np.abs(v), initial=0.0))
+    return np.where(np.abs(v) <= 1e-12 * big, 0.0, v)
+
+
 def _vec(v, digits: int = 4) -> str:
-    return "[" + ", ".join(f"{float(x):.{digits}g}" for x in np.ravel(v)) + "]"
+    return "[" + ", ".join(f"{float(x):.{digits}g}" for x in np.ravel(_clean(v))) + "]"
+
+
+def _compliance_table(C: np.ndarray, planar: bool) -> str:
+    """C_g = du / dw as a table, rows du and columns dw by component, with their units."""
+    names = ["x", "y", "rz"] if planar else ["x", "y", "z", "rx", "ry", "rz"]
+    u = [f"d{n} [{'rad' if n.startswith('r') else 'm'}]" for n in names]
+    w = [f"per d{'m' if n.startswith('r') else 'f'}{n[-1]} [{'N m' if n.startswith('r') else 'N'}]" for n in names]
+    C = _clean(C)
+    return _table([""] + w, [[u[i]] + [f"{x:.4g}" for x in row] for i, row in enumerate(C)])
 
 
 def write_report(out: str | Path, *, grasp, result, picture, strips: dict, validation=None, path_picture=None,
@@ -106,8 +123,8 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
         raise InputError(f"{out} exists; refusing to overwrite it (pass --force)")
     check_writable(out)
     dec, cf, fgm = result.decomposition, result.canonical, result.fgm
-    parts = [f"<h1>graspkit report: {html.escape(str(grasp.spec.path))}</h1>",
-             f"<p class='note'>{datetime.date.today().isoformat()}; MJCF {html.escape(str(grasp.spec.mjcf))}; "
+    parts = [f"<h1>graspkit report: {html.escape(Path(grasp.spec.path).name)}</h1>",
+             f"<p class='note'>{datetime.date.today().isoformat()}; MJCF {html.escape(Path(grasp.spec.mjcf).name)}; "
              f"actuation {html.escape(' -> '.join(fgm.actuation.parts))}</p>",
              "<h2>The grasp</h2>", f"<img alt='the grasp' src='{_data_uri(_png(picture))}'>",
              "<p class='note'>Hand and object are drawn see-through, so that no arrow hides behind them.</p>"]
@@ -117,17 +134,25 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
                                             "normal (into the object)", "preload fc0 [N]", "friction"], rows)]
     summary = [["FGM", f"{fgm.shape[0]} x {fgm.shape[1]}, rank {dec.rank}"],
                ["inputs", ", ".join(f"d{n}" for n in cf.inputs)],
-               ["cond(Phi_d*)", f"{cf.condition_number:.4g}"],
-               ["solution space", dec.solution_space_dim],
-               ["grasp compliance", _vec(np.ravel(cf.grasp_compliance))]]
+               ["cond(Phi_d*)", f"{cf.condition_number:.4g} (the canonical form's condition estimate: how much "
+                                "the solution can amplify the FGM's rounding)"],
+               ["solution space", dec.solution_space_dim]]
     subspaces = [[name, s.dim, getattr(dec.tasks.get(name), "description", "")] for name, s in dec.subspaces.items()]
+    C = np.asarray(cf.grasp_compliance, float)
+    planar = C.shape == (3, 3)
     parts += ["<h2>Fundamental Grasp Matrix</h2>", _table(["", ""], summary),
+              "<h3>Grasp compliance C_g = du / dw (the object's displacement per load)</h3>",
+              _compliance_table(C, planar) if C.shape in ((3, 3), (6, 6)) else f"<p>{_vec(C)}</p>",
               "<h3>Subspaces (Sec. 4)</h3>", _table(["subspace", "dimension", "definition"], subspaces)]
     if strips:
         parts.append("<h2>Basis vectors of the subspaces</h2><p class='note'>Each picture: the hand and object moved "
                      "along one basis vector, the contact forces fc0 + alpha dfc (orange, ending on the contacts).</p>")
         for name, image in strips.items():
-            parts += [f"<h3>{html.escape(name)} (dim {dec.subspaces[name].dim})</h3>",
+            from .render import STRIP_MOST
+
+            dim = dec.subspaces[name].dim
+            shown = "" if dim <= STRIP_MOST else f"; the first {STRIP_MOST} of its {dim} basis vectors shown"
+            parts += [f"<h3>{html.escape(name)} (dim {dim}{shown})</h3>",
                       f"<div class='strip'><img alt='{html.escape(name)} basis' src='{_data_uri(_png(image))}'></div>"]
     if validation is not None:
         parts += ["<h2>Validation</h2>", f"<img alt='convergence plot' src='{_data_uri(convergence_png(validation))}'>",
