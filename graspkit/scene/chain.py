@@ -252,9 +252,15 @@ def _tendon_actuators(scene) -> list[int] | None:
     None unless each tendon has exactly one."""
     m = scene.model
     col = {int(j): k for k, j in enumerate(scene.hand_joints)}
+    return _one_actuator_each(m, mujoco.mjtTrn.mjTRN_TENDON, [t for t, _, _ in actuated_tendons(m, col, "")])
+
+
+def _one_actuator_each(m: mujoco.MjModel, trntype, targets) -> list[int] | None:
+    """The one actuator of type ``trntype`` on each of ``targets`` (joint or tendon ids), or None
+    where a target has none or several."""
     out = []
-    for t, _, _ in actuated_tendons(m, col, ""):
-        on = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_TENDON and m.actuator_trnid[a, 0] == t]
+    for t in targets:
+        on = [a for a in range(m.nu) if m.actuator_trntype[a] == trntype and m.actuator_trnid[a, 0] == t]
         if len(on) != 1:
             return None
         out.append(on[0])
@@ -267,24 +273,18 @@ def _synergy_joint_actuators(scene) -> list[int] | None:
     coupling = mjcf_coupling(scene.model, scene.hand_joints, scene.qpos_ref)
     if coupling is None or coupling.parts != ("hard_synergy", "compliant_synergy"):
         return None
-    m, out = scene.source_model, []
-    for name in coupling.names:
-        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-        on = [a for a in range(m.nu) if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and m.actuator_trnid[a, 0] == j]
-        if len(on) != 1:
-            return None
-        out.append(on[0])
-    return out
+    m = scene.source_model
+    joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name) for name in coupling.names]
+    return _one_actuator_each(m, mujoco.mjtTrn.mjTRN_JOINT, joints)
 
 
-def input_gears(m: mujoco.MjModel, actuators: list[int], grasp=None) -> np.ndarray:
+def input_gears(m: mujoco.MjModel, actuators: list[int], grasp) -> np.ndarray:
     """ctrl per unit of the chain's input for each of :func:`mujoco_inputs`' actuators: where the
     input is a position (a tendon motor's, a synergy joint's), the actuator's gear (its force is
     kp gear^2 (ctrl / gear - length)); where it is MuJoCo's own input (``stiffness.kq =
     "mujoco"``), 1 (dsigma is the ctrl)."""
-    own = grasp is not None and grasp.model.actuation.parts == ("compliant_joints", "hard_synergy")
-    return np.array([1.0 if own or (grasp is None and m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_TENDON)
-                     else float(m.actuator_gear[a, 0]) for a in actuators])
+    own = grasp.model.actuation.parts == ("compliant_joints", "hard_synergy")
+    return np.array([1.0 if own else float(m.actuator_gear[a, 0]) for a in actuators])
 
 
 def _kq(spec, scene, sources, forces=None):
