@@ -39,10 +39,13 @@ CLI_CASES = [
 def test_bad_command_lines_are_one_line_before_any_work(tmp_path, capsys, argv, words):
     (tmp_path / "fake.rrd").write_text("not a recording\n")
     argv = [str(a).replace("{tmp}", str(tmp_path)) for a in argv]
-    start = time.perf_counter()
-    line = one_line(capsys, argv)
-    assert words.replace("{tmp}", str(tmp_path)) in line, line
-    assert time.perf_counter() - start < 60  # refused before the path, the report or the batch ran
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    # the one line, and before it at most the reference's settling (the load factor needs w0):
+    # no path steered, report drawn or batch started first
+    lines = [line for line in err.strip().splitlines() if not line.startswith(("graspkit: settling", "graspkit: settled"))]
+    assert len(lines) == 1 and lines[0].startswith("graspkit: error:") and "Traceback" not in err, err
+    assert words.replace("{tmp}", str(tmp_path)) in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fake.rrd"]  # nothing written
 
 
