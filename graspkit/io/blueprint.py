@@ -121,7 +121,9 @@ def log_convergence(rec, validation) -> None:
     a0, a1 = la.min(), la.max()
     if a1 - a0 < 1e-9:
         a0, a1 = a0 - 0.5, a1 + 0.5
-    top = max(le.max(), le.min() + 1e-9)
+    # the slope-2 line half a decade above the largest error: a correct validation's lines run
+    # parallel to it, and it lies over none of them
+    top = max(le.max(), le.min() + 1e-9) + 0.5
     e0, e1 = np.floor(min(le.min(), top - 2 * (a1 - a0))), np.ceil(top)  # room for the slope-2 line
 
     def xy(lx, ly):
