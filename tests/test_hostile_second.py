@@ -212,33 +212,83 @@ def test_one_amplitude_above_the_threshold_does_not_agree(capsys):
     assert "verdict: one amplitude cannot confirm the prediction" in out and "agrees" not in out.splitlines()[-1]
 
 
+def _wait_for(what: str, ready, seconds: float = 60.0):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if (got := ready()):
+            return got
+        time.sleep(0.1)
+    pytest.fail(f"{what} did not happen within {seconds:g} s")
+
+
+def _kill_and_watch(driver, tree) -> None:
+    """SIGKILL the driver; every process of ``tree`` must end within 10 s."""
+    os.kill(driver.pid, signal.SIGKILL)
+    driver.wait(timeout=10)
+    for _ in range(100):
+        if not _alive(tree):
+            break
+        time.sleep(0.1)
+    assert not _alive(tree), f"processes {_alive(tree)} outlived their killed driver"
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
-def test_a_killed_batch_driver_takes_its_workers_along(tmp_path):
-    configs = tmp_path / "c.npz"
+def test_a_killed_batch_driver_takes_its_workers_along_and_resume_keeps_its_rows(tmp_path, capsys):
+    """SIGKILL a batch once its journal holds rows: its pool workers end with it, its rows are in
+    its journal, a new run without --resume or --force is refused naming them, and --resume keeps
+    them: every row once, the killed run's rows unchanged."""
+    from graspkit.batch.journal import journals, read_journal
+
+    configs, out = tmp_path / "c.npz", tmp_path / "r.parquet"
     np.savez(configs, qpos=_seed_qpos(4000))
-    cmd = [sys.executable, "-m", "graspkit", "batch", str(SEED), str(configs), "-o", str(tmp_path / "r.parquet"),
-           "--workers", "2"]
+    cmd = [sys.executable, "-m", "graspkit", "batch", str(SEED), str(configs), "-o", str(out), "--workers", "2"]
     driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
     try:
-        workers = []
-        for _ in range(300):
-            time.sleep(0.1)
-            out = subprocess.run(["pgrep", "-P", str(driver.pid)], capture_output=True, text=True).stdout.split()
-            workers = [int(p) for p in out]
-            if len(workers) >= 2:
-                break
-        assert len(workers) >= 2, "the pool's workers did not start"
-        os.kill(driver.pid, signal.SIGKILL)
-        driver.wait(timeout=10)
-        for _ in range(100):
-            alive = [p for p in workers if os.path.exists(f"/proc/{p}") and "Z" not in Path(f"/proc/{p}/stat").read_text().split()[2]]
-            if not alive:
-                break
-            time.sleep(0.1)
-        assert not alive, f"workers {alive} outlived their killed driver"
+        workers = _wait_for("two pool workers", lambda: len(_descendants(driver.pid)) >= 2 and _descendants(driver.pid))
+        journal = _wait_for("a journal with rows", lambda: (j := journals(out)[1]) and read_journal(j[0][0])[0] and j[0][0])
+        _kill_and_watch(driver, workers)
     finally:
         if driver.poll() is None:
             driver.kill()
+    assert not out.exists() and journals(out) == ([journal], [])  # a killed run's journal, no process holds it
+    rows = {(r["spec"], r["config"]): r for r in read_journal(journal)[0]}
+    assert 0 < len(rows) < 4000
+    line = one_line(capsys, ["batch", SEED, configs, "-o", out])
+    assert f"a run that was killed left {len(rows)} finished rows" in line and "--resume continues" in line, line
+    assert main(["batch", str(SEED), str(configs), "-o", str(out), "--resume"]) == 0
+    assert f"({len(rows)} from the earlier run kept)" in capsys.readouterr().err
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out).to_pylist()
+    assert sorted(r["config"] for r in table) == list(range(4000))  # every row once
+    assert all(rows[(r["spec"], r["config"])] == r for r in table if (r["spec"], r["config"]) in rows)
+    assert journals(out) == ([], []) and sorted(p.name for p in tmp_path.iterdir()) == ["c.npz", "r.parquet"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_killed_batch_driver_takes_its_own_ray_cluster_along(tmp_path):
+    """Ray's raylet and GCS die with a SIGKILLed driver, its agents do not: graspkit's reaper ends them."""
+    pytest.importorskip("ray")
+    configs = tmp_path / "c.npz"
+    np.savez(configs, qpos=_seed_qpos(20000))
+    cmd = [sys.executable, "-m", "graspkit", "batch", str(SEED), str(configs), "-o", str(tmp_path / "r.parquet"),
+           "--engine", "ray", "--workers", "1"]
+    driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+
+    def analyzing():
+        tree = _descendants(driver.pid)
+        names = [Path(f"/proc/{p}/cmdline").read_bytes() if os.path.exists(f"/proc/{p}") else b"" for p in tree]
+        return tree if any(b"ray::Analyzer" in n for n in names) and any(b"Agent" in n for n in names) else None
+
+    try:
+        tree = _wait_for("Ray's actors and agents", analyzing, seconds=120)
+        time.sleep(0.5)  # the reaper looks every 0.2 s
+        _kill_and_watch(driver, tree)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+        for p in _alive(_descendants(driver.pid)):
+            os.kill(p, signal.SIGKILL)
 
 
 def _free_port() -> int:
@@ -303,3 +353,36 @@ def test_a_singular_H_O_is_zero_distance_and_infinite_uniformity():
     q = quality_indices(G, J)
     assert q.distance_singular_configuration == 0.0 and q.uniform_transformation == float("inf")
     assert q.manipulability_ellipsoid_volume == 0.0
+
+
+def _http_answer(sock):
+    conn, _ = sock.accept()
+    with conn:
+        conn.recv(64)
+        conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+
+
+def _silent(sock):
+    conn, _ = sock.accept()
+    time.sleep(8)
+    conn.close()
+
+
+@pytest.mark.parametrize("serve, words", [(_http_answer, "is not a Ray head (it does not speak gRPC)"),
+                                          (_silent, "does not answer as a Ray head within")],
+                         ids=["http-server", "silent-listener"])
+def test_ray_address_where_something_else_listens_is_one_line(tmp_path, capsys, serve, words):
+    """Ray waits without end (and ignores Ctrl-C) at a port where a process that is not Ray listens;
+    graspkit asks the port in Ray's own protocol first and refuses in seconds."""
+    import socket
+    import threading
+
+    pytest.importorskip("ray")
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        sock.listen()
+        threading.Thread(target=serve, args=(sock,), daemon=True).start()
+        address = f"127.0.0.1:{sock.getsockname()[1]}"
+        line = one_line(capsys, ["batch", SEED, "-o", tmp_path / "r.parquet", "--engine", "ray", "--address", address])
+    assert words in line and address in line, line
+    assert not (tmp_path / "r.parquet").exists()

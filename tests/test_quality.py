@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from graspkit import FrictionCones, GraspModel, analyze
 from graspkit.cli import main
 from graspkit.errors import InputError
-from graspkit.quality import classify, compliance_ellipsoid, kinematic_manipulability, quality_indices, wrench_space
+from graspkit.quality import classify, compliance_ellipsoid, force_manipulability, kinematic_manipulability, quality_indices, wrench_space
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 PLANAR_HARD = np.array([[1.0, 0, 0, 0, 0, 0], [0, 1.0, 0, 0, 0, 0]])
@@ -179,6 +179,33 @@ def test_ellipsoids_against_their_definitions():
     for k in range(2):  # du along an axis, of length semi-axis, for a unit reference input
         x = np.linalg.lstsq(Gu, e.axes[:, k] * e.semi_axes[k], rcond=None)[0]
         assert np.isclose(np.linalg.norm(Gr @ x), 1.0)
+
+
+def test_force_manipulability_is_the_basis_free_set_projected_off_its_unbounded_axes():
+    """The set {Gamma_w x : |Gamma_F x| <= 1} of a held subspace with one structural wrench (a dw
+    with no actuation force): its unbounded axis, and the support function of its projection on
+    that axis' complement (max of d.dw over the set = |F^+T-weighted d|), whatever the basis."""
+    rng = np.random.default_rng(7)
+    k, nw, nf = 4, 6, 3
+    Gw, Gf = rng.normal(size=(nw, k)), rng.normal(size=(nf, k))
+    Gf[:, -1] = 0.0  # x_4: a structural wrench Gw[:, 3], balanced with no actuation force
+    structural = Gw[:, 3] / np.linalg.norm(Gw[:, 3])
+    P = np.eye(nw) - np.outer(structural, structural)
+    first = None
+    for trial in range(3):
+        T = np.eye(k) if trial == 0 else rng.normal(size=(k, k))  # another basis of the same subspace
+        e = force_manipulability(Gw @ T, Gf @ T)
+        assert e.unbounded.shape == (nw, 1) and np.isclose(abs(e.unbounded[:, 0] @ structural), 1.0)
+        assert np.allclose(structural @ e.axes, 0.0, atol=1e-12)  # finite axes across the unbounded one
+        for d in rng.normal(size=(5, nw)):
+            # support of {P Gw y : |Gf y| <= 1} over the driven x: max d.P Gw x s.t. |Gf x| <= 1, x_4 free
+            # but P kills it; in closed form |(Gf[:, :3]^-T) (P Gw[:, :3])^T d|
+            expect = np.linalg.norm(np.linalg.solve(Gf[:, :3].T, (P @ Gw[:, :3]).T @ d))
+            got = np.linalg.norm(e.semi_axes * (e.axes.T @ d))  # support of the ellipsoid
+            assert np.isclose(got, expect, rtol=1e-9), (trial, got, expect)
+        if first is None:
+            first = e.semi_axes
+        assert np.allclose(e.semi_axes, first, rtol=1e-9)
 
 
 def test_analyze_json_has_quality_and_classification(capsys):

@@ -20,7 +20,7 @@ import tempfile
 import time
 from concurrent.futures.process import BrokenProcessPool
 
-from .._process import die_with_parent
+from .._process import die_with_parent, start_reaper
 from ..errors import InputError
 from ..sim.parallel import check_workers
 from .worker import Analyzer, Chunk
@@ -114,6 +114,8 @@ class RayEngine:
         if address is not None and address != "auto":
             _reachable(address)
         self._owns = not ray.is_initialized()  # a caller's own ray.init is left running at close
+        # a cluster of this run's own dies with it, SIGKILL included (Ray's agents would outlive it)
+        self._reaper = start_reaper() if self._owns and address is None else None
         try:
             with _quiet_stderr():  # Ray's C++ INFO lines (e.g. a new auth token) stay out of graspkit's output
                 env = {k: v for k, v in os.environ.items() if k in ("GRASPKIT_ALLOW_CODE", "MUJOCO_GL")}
@@ -124,12 +126,14 @@ class RayEngine:
                          logging_level=logging.WARNING, log_to_driver=False, ignore_reinit_error=True,
                          runtime_env={"env_vars": env} if env else None)
         except (ConnectionError, ValueError, RuntimeError) as exc:
+            self._stop_reaper()
             raise InputError(f"--address {address}: could not join a Ray cluster there ({str(exc).splitlines()[0]}); "
                              "start one with 'ray start --head'") from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
         if workers is not None and workers > 4 * cpus:
             if self._owns:
                 ray.shutdown()
+            self._stop_reaper()
             raise InputError(f"--workers {workers}: the Ray cluster at {address} has {cpus} CPUs; expected a whole "
                              f"number from 1 to {4 * cpus}")
         self.workers = workers or cpus
@@ -186,20 +190,41 @@ class RayEngine:
             self.ray.kill(actor)
         if self._owns:
             self.ray.shutdown()
+        self._stop_reaper()
+
+    def _stop_reaper(self) -> None:
+        if self._reaper is not None:
+            self._reaper.terminate()
+            self._reaper.wait()
+            self._reaper = None
 
 
 def _reachable(address: str, timeout: float = 5.0) -> None:
-    """A quick look at HOST:PORT before Ray, which retries an unreachable address for minutes."""
+    """A quick look at HOST:PORT before Ray, which retries an unreachable address for minutes and
+    waits without end (Ctrl-C ignored) on a port where something else listens. Ray's head speaks
+    gRPC, so it answers HTTP/2's connection preface with a SETTINGS frame; anything else is refused."""
     import socket
 
     host, _, port = address.removeprefix("ray://").rpartition(":")
     if not host or not port.isdigit():
         raise InputError(f"--address {address!r}: expected HOST:PORT of a Ray cluster's head (e.g. 127.0.0.1:6379), or auto")
+    hint = "start a cluster with 'ray start --head' and give the address it prints"
     try:
-        socket.create_connection((host, int(port)), timeout=timeout).close()
+        with socket.create_connection((host, int(port)), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            sock.sendall(_HTTP2_PREFACE + _HTTP2_EMPTY_SETTINGS)
+            head = sock.recv(9)
+    except socket.timeout:
+        raise InputError(f"--address {address}: something listens there but does not answer as a Ray head "
+                         f"within {timeout:g} s; {hint}") from None
     except OSError as exc:
-        raise InputError(f"--address {address}: nothing answers there ({exc.strerror or exc}); start a cluster with "
-                         "'ray start --head' and give its address") from None
+        raise InputError(f"--address {address}: nothing answers there ({exc.strerror or exc}); {hint}") from None
+    if len(head) < 9 or head[3] != 0x04:  # an HTTP/2 frame header of type SETTINGS
+        raise InputError(f"--address {address}: what answers there is not a Ray head (it does not speak gRPC); {hint}")
+
+
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n"
+_HTTP2_EMPTY_SETTINGS = b"\x00\x00\x00\x04\x00\x00\x00\x00\x00"  # length 0, type 4, no flags, stream 0
 
 
 @contextlib.contextmanager

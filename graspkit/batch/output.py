@@ -19,8 +19,9 @@ The columns (:func:`schema`):
 
 A failed row has nulls (NaN in ``.npz``) in every result column. Parquet rows are in the order
 they finished; ``(spec, config)`` identifies a row. Nothing is written to the output path until
-the run ends (or is interrupted): the rows go to a temporary file beside it, which replaces it
-then; a resumed run copies the rows it keeps first.
+the run ends (or is interrupted): the rows go to the run's journal beside it
+(:mod:`graspkit.batch.journal`), from which the results file is written then; a resumed run copies
+the rows it keeps first. A run killed outright leaves its journal, whose rows ``--resume`` keeps.
 """
 
 from __future__ import annotations
@@ -33,8 +34,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.atomic import atomic_path, check_writable
+from .fingerprint import check_resumable
+from .journal import Journal, check_journals, read_journal
 
-__all__ = ["schema_columns", "ResultWriter", "read_done", "OUTPUT_SUFFIXES"]
+__all__ = ["schema_columns", "ResultWriter", "read_done", "read_kept", "OUTPUT_SUFFIXES"]
 
 OUTPUT_SUFFIXES = (".parquet", ".npz")
 
@@ -64,8 +67,10 @@ def _arrow_schema(quality: bool):
     return pa.schema([(name, kinds[t]) for name, t in schema_columns(quality)])
 
 
-def check_output(path: str | Path, *, force: bool, resume: bool) -> Path:
-    """Refuse a results path before any work: its suffix, its folder, an existing file."""
+def check_output(path: str | Path, *, force: bool, resume: bool) -> tuple[Path, list[Path]]:
+    """Refuse a results path before any work: its suffix, its folder, an existing file, another
+    run writing it, a killed run's rows without --resume or --force. The path and the killed runs'
+    journals."""
     path = Path(path)
     if path.suffix not in OUTPUT_SUFFIXES:
         raise InputError(f"{path}: results are written as {' or '.join(OUTPUT_SUFFIXES)}; got {path.suffix or 'no suffix'!r}")
@@ -79,7 +84,7 @@ def check_output(path: str | Path, *, force: bool, resume: bool) -> Path:
             import pyarrow  # noqa: F401
         except ModuleNotFoundError:
             raise InputError(f"{path}: writing Parquet needs pyarrow (pip install pyarrow), or write .npz") from None
-    return path
+    return path, check_journals(path, force=force, resume=resume)
 
 
 def read_done(path: Path, quality: bool, prints: dict[str, str] | None = None) -> list[dict]:
@@ -87,7 +92,7 @@ def read_done(path: Path, quality: bool, prints: dict[str, str] | None = None) -
     and, with ``prints``, its fingerprints (:mod:`graspkit.batch.fingerprint`)."""
     import zipfile
 
-    from .fingerprint import METADATA_KEY, check_resumable
+    from .fingerprint import METADATA_KEY
 
     if not path.exists():
         return []
@@ -125,6 +130,23 @@ def read_done(path: Path, quality: bool, prints: dict[str, str] | None = None) -
     return rows
 
 
+def read_kept(path: Path, quality: bool, prints: dict[str, str], journals: list[Path]) -> list[dict]:
+    """The rows ``--resume`` keeps: the results file's and those in killed runs' ``journals``
+    (each checked like the file), one per (spec, config)."""
+    names = [n for n, _ in schema_columns(quality)]
+    kept = {(r["spec"], r["config"]): r for r in read_done(path, quality, prints)}
+    for journal in journals:
+        rows, stored = read_journal(journal)
+        if not rows:  # killed before its first group of rows
+            continue
+        if list(rows[0]) != names:
+            raise InputError(f"{journal}: cannot resume: the killed run's columns differ from this run's (written "
+                             f"with{'out' if quality else ''} --quality); use another output or --force")
+        check_resumable(journal, stored, prints, rows)
+        kept.update(((r["spec"], r["config"]), r) for r in rows)
+    return list(kept.values())
+
+
 def _typed(schema) -> bool:
     """The columns have this graspkit's types (a string config column is not a result file's)."""
     import pyarrow as pa
@@ -141,58 +163,57 @@ def _from_npz(key: str, value):
 
 
 class ResultWriter:
-    """Rows in, a results file out: Parquet row groups as they come (every ``group_rows`` rows or
-    ``group_seconds``), or ``.npz`` at the end; ``close`` puts the file in place."""
+    """Rows in, a results file out. The rows go to this run's :class:`~graspkit.batch.journal.Journal`
+    in groups (every ``group_rows`` rows or ``group_seconds``); ``close`` writes the results file
+    from it (Parquet row groups, or ``.npz``), puts it in place and removes the journal. The
+    journals of killed runs (``stale``) are removed once the kept rows are in this run's."""
 
     def __init__(self, path: Path, *, quality: bool, keep: list[dict] = (), group_rows: int = 1024,
-                 group_seconds: float = 10.0, fingerprint: str | None = None):
+                 group_seconds: float = 10.0, fingerprint: str | None = None, stale: list[Path] = ()):
         self.path, self.quality, self.fingerprint = Path(path), quality, fingerprint
         self.names = [n for n, _ in schema_columns(quality)]
         self.rows: list[dict] = []
         self.count = 0
         self.group_rows, self.group_seconds = group_rows, group_seconds
-        self._atomic = atomic_path(self.path)
-        self._tmp = self._atomic.__enter__()
-        self._writer, self._last = None, time.monotonic()
-        if self.path.suffix == ".parquet":
-            import pyarrow.parquet as pq
+        check_writable(self.path)
+        schema = _arrow_schema(quality)
+        if fingerprint is not None:
+            from .fingerprint import METADATA_KEY
 
-            schema = _arrow_schema(quality)
-            if fingerprint is not None:
-                from .fingerprint import METADATA_KEY
-
-                schema = schema.with_metadata({METADATA_KEY: fingerprint})
-            self._writer = pq.ParquetWriter(self._tmp, schema)
+            schema = schema.with_metadata({METADATA_KEY: fingerprint})
+        self._journal = Journal(self.path, schema)
+        self._last = time.monotonic()
         self.add(list(keep))
         self.flush()
+        for journal in stale:  # their rows are in this run's journal now (--resume), or dropped (--force)
+            journal.unlink(missing_ok=True)
 
     def add(self, rows: list[dict]) -> None:
         self.rows.extend({k: r.get(k) for k in self.names} for r in rows)
         self.count += len(rows)
-        if self._writer is not None and (len(self.rows) >= self.group_rows
-                                         or time.monotonic() - self._last > self.group_seconds):
+        if len(self.rows) >= self.group_rows or time.monotonic() - self._last > self.group_seconds:
             self.flush()
 
     def flush(self) -> None:
-        if self._writer is None or not self.rows:
-            return
-        import pyarrow as pa
-
-        self._writer.write_table(pa.Table.from_pylist(self.rows, schema=self._writer.schema))
+        if self.rows:
+            self._journal.write(self.rows)
         self.rows, self._last = [], time.monotonic()
 
     def close(self) -> Path:
-        """Finish the file and put it at its path (also after an interruption: what is done stays)."""
-        try:
-            if self._writer is not None:
-                self.flush()
-                self._writer.close()
+        """Write the results file from the journal and put it at its path (also after an
+        interruption: what is done stays). Should that fail, the journal stays for ``--resume``."""
+        self.flush()
+        with atomic_path(self.path) as tmp:
+            batches = self._journal.batches()
+            if self.path.suffix == ".parquet":
+                import pyarrow.parquet as pq
+
+                with pq.ParquetWriter(tmp, batches.schema) as out:
+                    for batch in batches:
+                        out.write_batch(batch)
             else:
-                _write_npz(self._tmp, self.rows, self.names, self.fingerprint)
-        except BaseException as exc:
-            self._atomic.__exit__(type(exc), exc, exc.__traceback__)
-            raise
-        self._atomic.__exit__(None, None, None)
+                _write_npz(tmp, batches.read_all().to_pylist(), self.names, self.fingerprint)
+        self._journal.remove()
         return self.path
 
 

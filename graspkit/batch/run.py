@@ -28,7 +28,7 @@ from ..errors import InputError
 from .dataset import Entry, SpecRows, entries, load_rows
 from .engines import WorkerLost, make_engine
 from .fingerprint import encode, fingerprints
-from .output import ResultWriter, check_output, read_done
+from .output import ResultWriter, check_output, read_kept
 from .worker import ROW_BUDGET, Chunk
 
 #: the longest --row-budget: a day (a budget is a bound, not a wish)
@@ -119,17 +119,17 @@ def run_batch(source, configs=None, *, output: str | Path | None = None, engine:
         raise InputError(f"--chunk must be at least 1, got {chunk}")
     if not 0 < row_budget <= MAX_ROW_BUDGET:
         raise InputError(f"--row-budget {row_budget:g}: expected positive seconds, at most {MAX_ROW_BUDGET:g} (a day)")
-    path = check_output(output, force=force, resume=resume) if output is not None else None
+    path, stale = check_output(output, force=force, resume=resume) if output is not None else (None, [])
     specs = prepare(source, configs, progress)
     prints = fingerprints(specs) if path is not None else None
-    keep = read_done(path, quality, prints) if (path is not None and resume) else []
+    keep = read_kept(path, quality, prints, stale) if (path is not None and resume) else []
     done = {(r["spec"], r["config"]) for r in keep}
     todo = _Rows(specs, done)
     report = BatchReport(engine, 0, todo.left + len(done), skipped=len(done), output=path)
     begin = time.perf_counter()
     eng = make_engine(engine, workers, quality=quality, budget=row_budget, address=address)
     report.workers = eng.workers
-    writer = ResultWriter(path, quality=quality, keep=keep, fingerprint=encode(prints)) if path is not None else None
+    writer = ResultWriter(path, quality=quality, keep=keep, fingerprint=encode(prints), stale=stale) if path is not None else None
     sink = writer.add if writer is not None else report.rows.extend
     start = time.perf_counter()
     try:

@@ -14,7 +14,8 @@
   Gamma_w^T Gamma_w v = lambda Gamma_F^T Gamma_F v on the part of the subspace where the
   actuation force is not zero gives semi-axes sqrt(lambda) [N per unit actuation force]; the
   wrenches balanced with no actuation force at all (the external structural forces of the held
-  object) are ``unbounded`` axes.
+  object) are ``unbounded`` axes. The finite axes are those of the set's projection on the
+  complement of the unbounded ones, so they do not depend on the subspace's basis.
 - Compliance: the object motion du = C_g dw per unit wrench, C_g = -W_u (eq. 21): axes its
   eigenvectors, semi-axes its eigenvalues [m/N, rad/(N m)] (C_g symmetric for a conservative
   grasp; the symmetric part is used otherwise).
@@ -78,7 +79,10 @@ def force_manipulability(basis_w: np.ndarray, basis_f: np.ndarray, *, rtol: floa
     unbounded = q[:, keep]
     if rank == 0:
         return Ellipsoid(np.zeros((basis_w.shape[0], 0)), np.zeros(0), unbounded)
+    # the unbounded directions projected out: a wrench reached by the actuation force is so up to
+    # any structural wrench, and without the projection the finite axes would be the basis' choice
     W, F = basis_w @ driven, basis_f @ driven
+    W = W - unbounded @ (unbounded.T @ W)
     lam, V = scipy.linalg.eigh(W.T @ W, F.T @ F)
     e = _sorted(W @ V, np.sqrt(np.clip(lam, 0.0, None)))
     # at most rank(W) axes: the rest are squeezes (an actuation force, no wrench)
