@@ -223,7 +223,9 @@ def test_every_recording_carries_its_blueprint_legend_and_convergence_plot(valid
 
 
 def test_force_arrows_end_on_their_contacts_from_outside_the_object(validation_rrd):
-    """The arrows start outside the object and end on the contact point, so the object hides none."""
+    """The arrows start outside the object and end at the contact point, so the object hides none;
+    preload, predicted and simulated are side by side (lanes across the force, three radii apart),
+    so that equal forces do not hide each other."""
     import rerun.chunk
 
     from graspkit.scene.grasp import load_grasp
@@ -231,17 +233,25 @@ def test_force_arrows_end_on_their_contacts_from_outside_the_object(validation_r
     grasp = load_grasp(SPEC)
     points = np.array([c.point for c in grasp.contacts])
     centre = grasp.scene.data.xpos[grasp.scene.object_body]
+    ends = {}
     for chunk in rerun.chunk.RrdReader(validation_rrd).stream():
-        if chunk.entity_path != "/contacts/preload":
+        name = chunk.entity_path.removeprefix("/contacts/")
+        if name not in ("preload", "predicted", "simulated") or name in ends:
             continue
         batch = chunk.to_record_batch()
         origins = np.array(batch.column("Arrows3D:origins").to_pylist()[0])
         vectors = np.array(batch.column("Arrows3D:vectors").to_pylist()[0])
-        np.testing.assert_allclose(origins + vectors, points, atol=1e-5)
+        radius = float(np.ravel(batch.column("Arrows3D:radii").to_pylist()[0])[0])
+        shift = origins + vectors - points
+        assert np.all(np.linalg.norm(shift, axis=1) <= 3 * radius + 1e-9), name  # at its contact, at most a lane off
+        across = np.abs(np.sum(shift * vectors, axis=1))  # the lane runs across the force (float32 in the file)
+        assert np.all(across <= (1e-4 * np.linalg.norm(shift, axis=1) + 1e-6) * np.linalg.norm(vectors, axis=1)), name
         assert np.all(np.linalg.norm(origins - centre, axis=1) > np.linalg.norm(points - centre, axis=1))
-        break
-    else:
-        raise AssertionError("no preload arrows")
+        ends[name] = (origins + vectors, radius)
+    assert set(ends) == {"preload", "predicted", "simulated"}, set(ends)
+    for a, b in (("preload", "predicted"), ("predicted", "simulated")):
+        gap = np.linalg.norm(ends[a][0] - ends[b][0], axis=1)
+        assert np.all(gap >= 2 * ends[a][1]), (a, b, gap)  # apart by more than an arrow's width
 
 
 def test_text_lines_are_on_the_sim_time_timeline(validation_rrd):

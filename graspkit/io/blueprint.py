@@ -18,8 +18,10 @@ __all__ = ["camera", "LEGEND", "validation_blueprint", "subspace_blueprint", "pa
            "log_convergence"]
 
 LEGEND = """### Arrows
-Every force arrow **ends on its contact point** and starts outside the object (the force the hand
-puts on the object), scaled to the scene.
+Every force arrow **ends at its contact** and starts outside the object (the force the hand puts
+on the object), scaled to the scene. The contacts are numbered as in the printed tables. Arrows
+that would overlay are drawn **side by side**: preload, predicted and simulated (or before and
+after) each shifted three arrow radii across the force, so that each shows even where they agree.
 
 | colour | force |
 |---|---|
@@ -43,9 +45,9 @@ def camera(points: np.ndarray, planar: bool):
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     span = max(float(np.max(np.ptp(points, axis=0))), 1e-3)
     if planar:
-        return rrb.EyeControls3D(position=centre + [0.0, 0.0, 3.0 * span], look_target=centre, eye_up=[0.0, 1.0, 0.0])
+        return rrb.EyeControls3D(position=centre + [0.0, 0.0, 2.2 * span], look_target=centre, eye_up=[0.0, 1.0, 0.0])
     direction = np.array([1.0, -1.3, 0.9]) / np.linalg.norm([1.0, -1.3, 0.9])
-    return rrb.EyeControls3D(position=centre + 2.6 * span * direction, look_target=centre, eye_up=[0.0, 0.0, 1.0])
+    return rrb.EyeControls3D(position=centre + 2.0 * span * direction, look_target=centre, eye_up=[0.0, 0.0, 1.0])
 
 
 def _scene_view(eye, name: str = "grasp"):
@@ -56,14 +58,16 @@ def _scene_view(eye, name: str = "grasp"):
 
 
 def validation_blueprint(cases: list[str], eye):
+    """The validation: the scene, the convergence chart, the residual of every replay of
+    ``cases`` (none where each replay is one static solve: the log lists them), log and legend."""
     import rerun.blueprint as rrb
 
-    residuals = [rrb.TimeSeriesView(origin=f"residual/{_escape(c)}", name=f"residual {c}") for c in cases]
+    residuals = [rrb.TimeSeriesView(origin=f"residual/{_escape(c)}", name=f"log10 residual {c}") for c in cases]
     side = rrb.Vertical(
         rrb.Spatial2DView(origin="convergence", name="convergence: log10 |sim - pred| vs log10 amplitude (slope 2 expected)"),
-        rrb.Tabs(*residuals, name="residual per case") if residuals else rrb.TextLogView(origin="log"),
+        *([rrb.Tabs(*residuals, name="residual per case")] if residuals else []),
         rrb.Tabs(rrb.TextLogView(origin="log", name="log"), rrb.TextDocumentView(origin="legend", name="legend")),
-        row_shares=[3, 2, 2],
+        row_shares=[3, 2, 2] if residuals else [3, 2],
     )
     return rrb.Blueprint(rrb.Horizontal(_scene_view(eye), side, column_shares=[3, 2]),
                          rrb.TimePanel(timeline="sim_time", state="collapsed"), collapse_panels=True)
@@ -79,11 +83,18 @@ def subspace_blueprint(name: str, eye):
                          rrb.TimePanel(timeline="sim_time", state="collapsed"), collapse_panels=True)
 
 
-def path_blueprint(eye):
+def path_blueprint(eye, margin_top: float = 1.0):
+    """The steered path: the scene, the friction margins on an axis from 0 (a contact at its cone)
+    to ``margin_top`` [N] (so that rounding noise does not fill the plot), the path parameter s
+    on 0..1, and the log10 of the equilibrium residual on an axis of its own."""
     import rerun.blueprint as rrb
 
-    side = rrb.Vertical(rrb.TimeSeriesView(origin="margins", name="friction margin per contact [N]"),
-                        rrb.TimeSeriesView(origin="path", name="path parameter and residual"),
+    side = rrb.Vertical(rrb.TimeSeriesView(origin="margins", name="friction margin per contact [N] (0: at the cone)",
+                                           axis_y=rrb.ScalarAxis(range=(0.0, margin_top))),
+                        rrb.Horizontal(rrb.TimeSeriesView(origin="path/s", name="path parameter s",
+                                                          axis_y=rrb.ScalarAxis(range=(0.0, 1.0))),
+                                       rrb.TimeSeriesView(origin="path/log10_residual",
+                                                          name="log10 equilibrium residual")),
                         rrb.Tabs(rrb.TextLogView(origin="log", name="log"),
                                  rrb.TextDocumentView(origin="legend", name="legend")))
     return rrb.Blueprint(rrb.Horizontal(_scene_view(eye, "steered path"), side, column_shares=[3, 2]),

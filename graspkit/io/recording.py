@@ -8,7 +8,7 @@ Entity layout (open the file with ``graspkit view FILE.rrd``)::
     contacts/preload               Arrows3D: the preload fc0 (force part, world)
     contacts/predicted             Arrows3D: fc0 + predicted dfc of the current case
     contacts/simulated             Arrows3D: the contact forces of the replay
-    residual/<case>/<amplitude>    Scalars: static force residual during a replay
+    residual/<case>/<amplitude>    Scalars: log10 of the static force residual during a replay
     error/<case>/<variable>        Scalars: relative error per amplitude (timeline ``amplitude``)
     convergence/...                LineStrips2D: the log-log convergence plot (static)
     legend                         TextDocument: what the arrows' colours mean
@@ -39,7 +39,7 @@ from .blueprint import (
     validation_blueprint,
 )
 from .blueprint import camera as _camera
-from .render import basis_scale
+from .geometry import basis_scale, cone_mesh, contact_geometry
 
 __all__ = ["RecordingError", "Recorder", "geom_mesh"]
 
@@ -161,16 +161,22 @@ class Recorder:
             self.rec.log(f"world/{self._names[b]}", self.rr.Transform3D(translation=d.xpos[b], quaternion=_xyzw(d.xquat[b])))
 
     # --- contacts ---------------------------------------------------------------------------------
-    def log_contacts(self, name: str, points, forces, color) -> None:
-        """Arrows for contact forces: ``forces`` (n, 3) world [N] at ``points`` (n, 3)."""
+    def log_contacts(self, name: str, points, forces, color, *, lane: int = 0) -> None:
+        """Arrows for contact forces: ``forces`` (n, 3) world [N] at ``points`` (n, 3). Series that
+        overlay (preload, predicted, simulated) each get a ``lane``: lane k is drawn shifted by k
+        times three arrow radii across its force, so that equal forces show side by side."""
         rr = self.rr
+        radius = 0.012 * self.arrow_scale_length
         vectors = np.asarray(forces, dtype=float) * self.arrow_scale
-        self.rec.log(f"contacts/{name}", rr.Arrows3D(origins=np.asarray(points) - vectors, vectors=vectors,
-                                                     colors=[color] * len(points),
-                                                     radii=0.012 * self.arrow_scale_length))
+        ends = np.asarray(points, dtype=float) + lane * 3.0 * radius * _across(vectors)
+        self.rec.log(f"contacts/{name}", rr.Arrows3D(origins=ends - vectors, vectors=vectors,
+                                                     colors=[color] * len(points), radii=radius))
 
     def log_points(self, points) -> None:
-        self.rec.log("contacts/points", self.rr.Points3D(np.asarray(points), radii=0.01 * self.arrow_scale_length))
+        """The contact points, each labelled with its number (as in the printed tables)."""
+        self.rec.log("contacts/points", self.rr.Points3D(np.asarray(points), radii=0.01 * self.arrow_scale_length,
+                                                         labels=[str(k) for k in range(len(points))],
+                                                         show_labels=True))
 
     def text(self, message: str, *, level: str = "INFO") -> None:
         self.rec.set_time("sim_time", duration=self._now)  # the text view shows the sim_time timeline
@@ -212,6 +218,16 @@ class Recorder:
 PRELOAD, PREDICTED, SIMULATED = (120, 120, 120, 255), (60, 130, 255, 255), (255, 90, 40, 255)
 
 
+def _across(vectors: np.ndarray) -> np.ndarray:
+    """A unit direction across each vector (n, 3): across it and the world z axis (x where the
+    vector is along z); 0 for a zero vector."""
+    side = np.cross(vectors, [0.0, 0.0, 1.0])
+    along_z = np.linalg.norm(side, axis=1) < 1e-9 * np.maximum(np.linalg.norm(vectors, axis=1), 1e-300)
+    side[along_z] = np.cross(vectors[along_z], [1.0, 0.0, 0.0])
+    norms = np.linalg.norm(side, axis=1, keepdims=True)
+    return np.divide(side, norms, out=np.zeros_like(side), where=norms > 0)
+
+
 def _eye(m: mujoco.MjModel, d: mujoco.MjData, points, planar: bool):
     """The camera on the contacts and every body's origin near them (the object and the fingers)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
@@ -236,12 +252,14 @@ class ValidationRecording:
         self._last = 0.0
         self._label = ""
         self._cases: list[str] = []
+        self._points: dict[str, int] = {}  # residual points per replay: one for statics, many for dynamics
+        self._finals: dict[str, float] = {}  # the last residual of every replay
         recorder.set_time(0.0)
         replay.data.qpos[:] = replay.qpos_ref
         mujoco.mj_kinematics(replay.model, replay.data)
         points, forces = replay.forces.world_forces(replay.fc0)
         recorder.log_points(points)
-        recorder.log_contacts("preload", points, forces, PRELOAD)
+        recorder.log_contacts("preload", points, forces, PRELOAD, lane=-1)
         recorder.text(f"grasp {grasp.spec.path}: {len(grasp.contacts)} contacts, joints {', '.join(grasp.joints)}")
         recorder.text(
             f"settings: {replay.settings()}, conventions jacobian={grasp.spec.conventions.jacobian} "
@@ -272,10 +290,15 @@ class ValidationRecording:
         self.rec.set_time(t)
         self.rec.log_bodies(replay.data)
         points, forces = replay.forces.world_forces(state["fc"])
-        self.rec.log_contacts("simulated", points, forces, SIMULATED)
+        self.rec.log_contacts("simulated", points, forces, SIMULATED, lane=1)
         # every replay's state keeps its static residual (rigid joints and statics: reduced, relative)
         residual = state["residual"]
-        self.rec.scalar(f"residual/{self._case}/{self._amplitude}", float(np.max(np.abs(residual))))
+        size = float(np.max(np.abs(residual))) if np.size(residual) else 0.0
+        if size > 0:  # log10: a residual of 1e-13 next to one of 1e-3 (an exact 0 has no point)
+            path = f"residual/{self._case}/{self._amplitude}"
+            self._points[path] = self._points.get(path, 0) + 1
+            self.rec.scalar(path, np.log10(size))
+        self._finals[self._label] = size
 
     def finish(self, validation) -> None:
         rec = self.rec
@@ -286,14 +309,18 @@ class ValidationRecording:
                     if errs is not None:
                         rec.scalar(f"error/{case.label}/{v}", errs[k])
         rec.rec.reset_time()
+        dynamic = any(n > 1 for n in self._points.values())
+        if self._finals and not dynamic:  # one point per replay is no plot: said in the log instead
+            rec.text("static residual of each replay (max |.|): "
+                     + ", ".join(f"{k} {v:.2g}" for k, v in self._finals.items()))
         rec.text(validation.report())
         log_convergence(rec.rec, validation)
         replay = self.replay
         replay.data.qpos[:] = replay.qpos_ref
         mujoco.mj_kinematics(replay.model, replay.data)
         points, _ = replay.forces.world_forces(replay.fc0)
-        rec.send_blueprint(validation_blueprint(self._cases, _eye(replay.model, replay.data, points,
-                                                                  replay.grasp.spec.planar)))
+        rec.send_blueprint(validation_blueprint(self._cases if dynamic else [], _eye(replay.model, replay.data, points,
+                                                                                     replay.grasp.spec.planar)))
 
 
 def record_subspace(recorder: Recorder, grasp, subspace, *, frames: int = 40) -> None:
@@ -351,45 +378,20 @@ def record_path(recorder: Recorder, manifold, path) -> None:
         points, forces = manifold.forces.world_forces(manifold.fc0 + p.values["fc"])
         recorder.log_contacts("steered", points, forces, SIMULATED)
         recorder.scalar("path/s", p.s)
-        recorder.scalar("path/residual", p.residual)
+        if p.residual > 0:  # an exact 0 has no logarithm: no point
+            recorder.scalar("path/log10_residual", np.log10(float(p.residual)))
         for i, margin in enumerate(p.margins):
             if np.isfinite(margin):
                 recorder.scalar(f"margins/contact{i}", margin)
     first = path.points[0]
     manifold.place(first.values["q"], first.values["u"])
     points, _ = manifold.forces.world_forces(manifold.fc0 + first.values["fc"])
-    recorder.send_blueprint(path_blueprint(_eye(m, d, points, manifold.grasp.spec.planar)))
+    margins = [m_ for p in path.points for m_ in p.margins if np.isfinite(m_)]
+    top = 1.1 * max(margins) if margins and max(margins) > 0 else 1.0
+    recorder.send_blueprint(path_blueprint(_eye(m, d, points, manifold.grasp.spec.planar), top))
 
 
 BEFORE, AFTER, CONE = (255, 150, 40, 255), (40, 200, 90, 255), (200, 200, 210, 90)
-
-
-def contact_geometry(grasp, cones, fc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(points (n, 3), world normals (n, 3) into the object, world forces (n, 3)) of ``fc`` at the
-    reference (each contact's frame rows are its axes in the world)."""
-    points, normals, forces, start = [], [], [], 0
-    for info, B, n in zip(grasp.contacts, cones.B, cones.normals):
-        axes = np.asarray(info.frame)  # rows: the frame's axes in world coordinates
-        f = (B.T @ np.asarray(fc)[start : start + B.shape[0]])[:3]
-        start += B.shape[0]
-        points.append(info.point)
-        normals.append(axes.T @ n)
-        forces.append(axes.T @ f)
-    return np.array(points), np.array(normals), np.array(forces)
-
-
-def cone_mesh(apex, axis, mu: float, height: float, sides: int = 24) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices, triangles) of a friction cone: apex at ``apex``, opening along ``axis`` with
-    half-angle atan(mu), ``height`` long."""
-    axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    u = np.cross(axis, [1.0, 0, 0] if abs(axis[0]) < 0.9 else [0, 1.0, 0])
-    u /= np.linalg.norm(u)
-    v = np.cross(axis, u)
-    a = 2 * np.pi * np.arange(sides) / sides
-    ring = apex + height * axis + height * mu * (np.cos(a)[:, None] * u + np.sin(a)[:, None] * v)
-    vertices = np.vstack([apex, ring])
-    triangles = np.array([[0, 1 + i, 1 + (i + 1) % sides] for i in range(sides)], dtype=np.uint32)
-    return vertices, triangles
 
 
 def record_forces(recorder: Recorder, grasp, cones, result) -> None:
@@ -404,18 +406,24 @@ def record_forces(recorder: Recorder, grasp, cones, result) -> None:
     fmax = max(float(np.abs(result.fc).max()), float(np.abs(result.fc_before).max()), 1e-12)
     recorder.configure(extent=extent, force=fmax)
     recorder.log_scene(m)
+    recorder.set_time(0.0)  # on the timeline the view shows (else only on Rerun's log_tick: not drawn)
     recorder.log_bodies(d)
     scale = recorder.arrow_scale
     points, normals, before = contact_geometry(grasp, cones, result.fc_before)
     _, _, after = contact_geometry(grasp, cones, result.fc)
+    frame = [points, points - scale * before, points - scale * after]  # what the camera frames
     for i, (p, n, mu) in enumerate(zip(points, normals, cones.mu)):
-        vertices, triangles = cone_mesh(p, -n, float(mu), 0.2 * extent)
+        vertices, triangles = cone_mesh(p, -n, float(mu), 0.15 * extent / np.sqrt(1 + float(mu) ** 2))
+        frame.append(vertices)
         recorder.rec.log(f"cones/contact{i}", recorder.rr.Mesh3D(vertex_positions=vertices.astype(np.float32),
                                                                  triangle_indices=triangles, albedo_factor=CONE))
-    for name, forces, color in (("before", before, BEFORE), ("after", after, AFTER)):
-        recorder.rec.log(f"forces/{name}", recorder.rr.Arrows3D(origins=points - scale * forces, vectors=scale * forces,
-                                                                colors=[color] * len(points)))
-    recorder.send_blueprint(forces_blueprint(_eye(m, d, points, grasp.spec.planar)))
+    radius = 0.012 * recorder.arrow_scale_length
+    recorder.log_points(points)
+    for name, forces, color, lane in (("before", before, BEFORE, -1), ("after", after, AFTER, 1)):
+        ends = points + lane * 1.5 * radius * _across(forces)  # side by side: an equal "after" does not hide "before"
+        recorder.rec.log(f"forces/{name}", recorder.rr.Arrows3D(origins=ends - scale * forces, vectors=scale * forces,
+                                                                colors=[color] * len(points), radii=radius))
+    recorder.send_blueprint(forces_blueprint(_eye(m, d, np.vstack(frame), grasp.spec.planar)))
     for i, (a, b) in enumerate(zip(result.margins_before, result.margins)):
         recorder.text(f"contact {i}: friction margin {a:.4g} N before, {b:.4g} N after")
     recorder.text(("feasible" if result.feasible else f"NOT FEASIBLE: {result.note}")

@@ -15,8 +15,9 @@ import numpy as np
 
 from ..errors import GraspkitError
 from .atomic import atomic_path, check_writable
+from .geometry import basis_scale, cone_mesh, contact_axes, contact_geometry, project
 
-__all__ = ["render_grasp", "render_path", "render_forces"]
+__all__ = ["render_grasp", "render_path", "render_forces", "forces_image"]
 
 
 def _arrow(scene, a, b, width, rgba, kind=mujoco.mjtGeom.mjGEOM_ARROW) -> None:
@@ -28,6 +29,16 @@ def _arrow(scene, a, b, width, rgba, kind=mujoco.mjtGeom.mjGEOM_ARROW) -> None:
     g = scene.geoms[scene.ngeom]
     mujoco.mjv_initGeom(g, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
     mujoco.mjv_connector(g, kind, width, a, a + 2.0 * (b - a))
+    scene.ngeom += 1
+
+
+def _line(scene, a, b, width, rgba) -> None:
+    """A line from ``a`` to ``b`` (a connector drawn over its whole length, unlike an arrow)."""
+    if scene.ngeom >= scene.maxgeom or np.linalg.norm(np.subtract(b, a)) < 1e-12:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
+    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, np.asarray(a, float), np.asarray(b, float))
     scene.ngeom += 1
 
 
@@ -127,22 +138,6 @@ def grasp_image(grasp, *, width: int = 960, height: int = 720):
                                "green, t2 blue;  preload: orange, ending on its contact")
 
 
-def contact_axes(frame: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """What a contact's picture draws: its ``normal`` reversed (out of the object: inside it,
-    behind the see-through object, it would not show), and two tangents, the frame's first two
-    axes across the normal (its own t1, t2 where the frame is the contact frame; world axes made
-    tangent where fc is in world axes)."""
-    n = np.asarray(normal, float) / np.linalg.norm(normal)
-    tangents = []
-    for a in np.asarray(frame, float).T:
-        t = a - (a @ n) * n - sum((a @ u) * u for u in tangents)
-        if np.linalg.norm(t) > 1e-6 and len(tangents) < 2:
-            tangents.append(t / np.linalg.norm(t))
-    if len(tangents) < 2:  # frame columns along n only: complete the right-handed set
-        tangents.append(np.cross(n, tangents[0]))
-    return -n, tangents[0], tangents[1]
-
-
 def _with_legend(pixels, text: str):
     """The picture with a white band along its bottom edge that says what its colours mean (black
     on white: the band adds no coloured pixel; the picture keeps its size)."""
@@ -178,16 +173,6 @@ def path_image(manifold, path, *, frames: int = 5, width: int = 480, height: int
     picks = sorted({round(k * (len(path.points) - 1) / max(frames - 1, 1)) for k in range(frames)})
     shots = [(path.points[k].values, f"s = {path.points[k].s:.3g}", path.points[k].margins) for k in picks]
     return filmstrip(manifold, shots, width, height)
-
-
-def basis_scale(grasp, v: dict, extent: float) -> float:
-    """alpha that makes a basis vector ``v`` (by variable) show: its motion 5% of the scene
-    ``extent``, or its force change half the largest preload, whichever comes first (1 if neither)."""
-    force = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
-    motion = max(float(np.max(np.abs(grasp.model.J @ v["q"]))), float(np.max(np.abs(grasp.model.G.T @ v["u"]))))
-    dforce = float(np.max(np.abs(v["fc"])))
-    alpha = min(0.05 * extent / motion if motion > 1e-12 else np.inf, 0.5 * force / dforce if dforce > 1e-12 else np.inf)
-    return 1.0 if not np.isfinite(alpha) else alpha
 
 
 #: the basis vectors a subspace's strip shows at most
@@ -266,17 +251,21 @@ def _world_forces(manifold, d, fc) -> tuple[np.ndarray, np.ndarray]:
 
 
 def render_forces(grasp, cones, result, out: str | Path, *, width: int = 960, height: int = 720, force: bool = False,
-                  edges: int = 8) -> Path:
-    """A PNG of a contact-force optimization: each friction cone's edges (grey) opening outward
-    from its contact, the contact forces before (orange) and after (green) ending on it, the
-    hand and object drawn see-through."""
+                  edges: int = 12) -> Path:
+    """A PNG of a contact-force optimization: each friction cone as a wire cone (grey, half-angle
+    atan(mu)) opening outward from its contact, the contact forces before (wide, translucent
+    orange) and after (narrow green, inside it where they agree) ending on it, each contact's
+    number as in the printed table, the hand and object see-through, and a legend with the force
+    scale."""
     out = _output(out, force)
-    from PIL import Image
+    _save(forces_image(grasp, cones, result, width=width, height=height, edges=edges), out)
+    return out
 
-    from .recording import cone_mesh, contact_geometry
 
+def forces_image(grasp, cones, result, *, width: int = 960, height: int = 720, edges: int = 12):
+    """The picture of :func:`render_forces` as a PIL image."""
     m, renderer = _offscreen(grasp.scene.model, width, height)
-    m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.35)  # see-through: the arrows run through the fingertips
+    m.geom_rgba[:, 3] = np.minimum(m.geom_rgba[:, 3], 0.25)  # see-through: the arrows run through the fingertips
     d = mujoco.MjData(m)
     d.qpos[:] = grasp.scene.qpos_ref
     mujoco.mj_forward(m, d)
@@ -286,21 +275,66 @@ def render_forces(grasp, cones, result, out: str | Path, *, width: int = 960, he
     obj = grasp.material[0].object_body
     span = max(float(np.max(np.ptp(np.vstack([points, d.xpos[obj]]), axis=0))), 1e-3)
     fmax = max(float(np.linalg.norm(after, axis=1).max()), float(np.linalg.norm(before, axis=1).max()), 1e-12)
-    scale, height_cone = 1.0 * span / fmax, 0.25 * span
-    tails = np.vstack([points - scale * before, points - scale * after, points - height_cone * normals])
-    cam = _camera(np.vstack([points, d.xpos[obj][None], tails]), grasp.spec.planar, distance=2.0)
-    renderer.update_scene(d, camera=cam)
+    scale, height_cone = 0.45 * span / fmax, 0.5 * span
+    grey, rims = (0.85, 0.85, 0.9, 1), []
     for p, n, mu in zip(points, normals, cones.mu):
+        slant = height_cone / np.sqrt(1 + mu**2)
         if grasp.spec.planar:  # the cone's two edges in the plane
             t = np.cross([0.0, 0.0, 1.0], n)
-            ends = [p + height_cone * (-n + s * mu * t) / np.sqrt(1 + mu**2) for s in (1.0, -1.0)]
+            rims.append(np.array([p + slant * (-n + sign * mu * t) for sign in (1.0, -1.0)]))
         else:
-            ends = cone_mesh(p, -n, float(mu), height_cone / np.sqrt(1 + mu**2), sides=edges)[0][1:]
-        for v in ends:
-            _arrow(renderer.scene, p, p + 0.5 * (v - p), 0.004 * span, (0.8, 0.8, 0.85, 1), mujoco.mjtGeom.mjGEOM_LINE)
-    for forces, rgba in ((before, (1, 0.55, 0, 1)), (after, (0.1, 0.8, 0.3, 1))):
-        for p, F in zip(points, forces):
-            _arrow(renderer.scene, p - scale * F, p, 0.02 * span, rgba)
-    _save(Image.fromarray(renderer.render()), out)
+            rims.append(cone_mesh(p, -n, float(mu), slant, sides=edges)[0][1:])
+    tails = np.vstack([points - scale * before, points - scale * after] + rims)
+    cam = _camera(np.vstack([points, d.xpos[obj][None], tails]), grasp.spec.planar, distance=2.2)
+    renderer.update_scene(d, camera=cam)
+    for p, rim in zip(points, rims):
+        for k, v in enumerate(rim):  # the edges from the apex, and the rim joining their ends
+            _line(renderer.scene, p, v, 2, grey)
+            if not grasp.spec.planar:
+                _line(renderer.scene, v, rim[(k + 1) % len(rim)], 2, grey)
+    for p, F in zip(points, before):  # wide and translucent, so that an equal "after" shows inside it
+        _arrow(renderer.scene, p - scale * F, p, 0.045 * span, (1, 0.55, 0, 0.45))
+    for p, F in zip(points, after):
+        _arrow(renderer.scene, p - scale * F, p, 0.018 * span, (0.1, 0.8, 0.3, 1))
+    labels = _label_spots(renderer.scene.camera, points, rims, project(renderer.scene.camera, d.xpos[obj], width, height)[0],
+                          width, height)
+    image = renderer.render()
     renderer.close()
-    return out
+    picture = _numbered(image, labels)
+    big = lambda f: float(np.linalg.norm(f, axis=1).max())  # noqa: E731
+    return _with_legend(np.asarray(picture), f"contact forces before: wide orange (largest {big(before):.3g} N);  after: "
+                                             f"narrow green (largest {big(after):.3g} N);  friction cones: grey;  "
+                                             "numbers as in the table")
+
+
+def _label_spots(cameras, points, rims, centre, width: int, height: int) -> np.ndarray:
+    """Where each contact's number goes in the picture: just beyond the point of its cone's rim
+    that lies furthest from the object's centre ``centre`` (pixels), off the arrows inside the cone."""
+    spots = []
+    for p, rim in zip(points, rims):
+        apex = project(cameras, p, width, height)[0]
+        ring = project(cameras, rim, width, height)
+        far = ring[np.nanargmax(np.linalg.norm(ring - centre, axis=1))]
+        out = far - apex
+        spots.append(far + 14.0 * out / max(float(np.linalg.norm(out)), 1e-9))
+    margin = 0.03 * min(width, height)  # inside the picture, above the legend's band
+    return np.clip(np.array(spots), [margin, margin], [width - margin, height - 2.5 * margin])
+
+
+def _numbered(pixels, where: np.ndarray):
+    """The picture with each contact's number (0, 1, ...) at its pixel ``where`` (white on a dark disc)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    picture = Image.fromarray(pixels)
+    draw = ImageDraw.Draw(picture)
+    size = max(12, picture.width // 45)
+    try:
+        font = ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: the bitmap font
+        font = ImageFont.load_default()
+    for k, (x, y) in enumerate(where):
+        if np.isfinite(x) and np.isfinite(y):
+            r = 0.8 * size
+            draw.ellipse([x - r, y - r, x + r, y + r], fill=(30, 30, 30))
+            draw.text((x, y), str(k), fill="white", font=font, anchor="mm")
+    return picture
