@@ -122,15 +122,12 @@ class Analysis:
         inputs = ", ".join("d" + i for i in cf.inputs)
         cond = f"cond(Phi_d*) {cf.condition_number:.3g}, " if cf.condition_number is not None else ""
         add(f"canonical form (eq. 19), inputs {inputs} [{cf.method}]: {cond}residual {cf.residual:.1e}")
-        zero = dec.tolerances["rtol"] * max(float(np.max(np.abs(cf.phi_i))), 1.0) if cf.phi_i.size else 0.0
         add("  (each property as the physical map: the output per unit input, at the other input held; the raw W and "
             "R blocks of eq. 19 are in --json under canonical)")
-        for name, value in _properties(cf).items():
-            value = np.where(np.abs(value) <= zero, 0.0, value)
-            rank = int(np.linalg.matrix_rank(value, tol=zero)) if value.size else 0
-            add(f"  {name.replace('_', ' ')}: {_MAPS[name].format(ref=cf.inputs[1])}, {value.shape[0]}x{value.shape[1]}, "
-                f"rank {rank} (tolerance {zero:.1e}):")
-            add(_indent(_fmt(value)))
+        for p in property_table(cf, dec):
+            add(f"  {p.name.replace('_', ' ')}: {p.maps}, {p.value.shape[0]}x{p.value.shape[1]}, "
+                f"rank {p.rank} (tolerance {p.tolerance:.1e}):")
+            add(_indent(_fmt(p.value)))
         if self.quality is not None:
             out.extend(self.quality.report_lines())
         if self.response is not None:
@@ -151,6 +148,41 @@ _MAPS = {
     "grasp_compliance": "du per dw (C_g = -W_u)",
     "grasp_stiffness": "dw per du (K_g = -W_w)",
 }
+
+
+#: what each property tells, in one line (the report's table)
+MEANINGS = {
+    "controllable_internal_forces": "the contact forces the reference input changes with no load change; its rank is "
+                                    "how many independent squeezes the hand controls",
+    "contact_force_transmission": "how a load on the object spreads over the contacts",
+    "controllable_object_displacements": "the object motions the reference input makes with no load change; its rank "
+                                         "is how many object directions the hand steers",
+    "grasp_compliance": "the object's displacement per load (the table below)",
+    "grasp_stiffness": "the load per displacement of the object",
+}
+
+
+@dataclass(frozen=True)
+class Property:
+    """A property of Sec. 3.2 as a physical map: ``value`` with entries below ``tolerance`` (the
+    analysis' rank tolerance on the canonical form's scale) as 0, its ``rank`` at that tolerance."""
+
+    name: str
+    maps: str
+    value: np.ndarray
+    rank: int
+    tolerance: float
+
+
+def property_table(cf: CanonicalForm, dec) -> list[Property]:
+    """The canonical form's properties with their ranks: what the text output and the report list."""
+    zero = dec.tolerances["rtol"] * max(float(np.max(np.abs(cf.phi_i))), 1.0) if cf.phi_i.size else 0.0
+    out = []
+    for name, value in _properties(cf).items():
+        value = np.where(np.abs(value) <= zero, 0.0, value)
+        rank = int(np.linalg.matrix_rank(value, tol=zero)) if value.size else 0
+        out.append(Property(name, _MAPS[name].format(ref=cf.inputs[1]), value, rank, zero))
+    return out
 
 
 def _properties(cf: CanonicalForm) -> dict[str, np.ndarray]:

@@ -225,3 +225,16 @@ def test_a_replay_that_does_not_finish_is_listed_and_the_others_still_count(syne
     only = [(c.label, c.dw, c.dref) for c in cases]
     with pytest.raises(SimulationError, match="no replay finished"):
         validate(synergy_grasp, mode="statics", replay=FailsAtTheLargest(synergy_grasp), cases=only, amplitudes=(1e-2,))
+
+
+def test_large_errors_of_a_tiny_first_order_are_explained_in_the_verdict(capsys):
+    """The tripod's synergy variables under a torque: relative errors of 15-154 (their first order
+    is 1e-5 of their reach) that converge with order 2. The verdict says why they agree, counting
+    exactly the lines marked, not only a note beside each line."""
+    assert main(["validate", str(ROOT / "models" / "tripod_hand.toml")]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    marked = [line for line in lines if "the second order dominates" in line]
+    assert marked and all(float(line.split()[3].rstrip(",")) > 1 or "order 2" in line for line in marked)
+    verdict = lines[-1]
+    assert verdict.startswith("verdict: the prediction agrees")
+    assert f"; {len(marked)} variable(s) with relative errors up to" in verdict and "amplitude squared" in verdict

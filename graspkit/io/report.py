@@ -140,7 +140,13 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
     subspaces = [[name, s.dim, getattr(dec.tasks.get(name), "description", "")] for name, s in dec.subspaces.items()]
     C = np.asarray(cf.grasp_compliance, float)
     planar = C.shape == (3, 3)
+    from ..analysis import MEANINGS, property_table
+
+    props = [[p.name.replace("_", " "), p.maps, f"{p.value.shape[0]} x {p.value.shape[1]}", p.rank, MEANINGS[p.name]]
+             for p in property_table(cf, dec)]
     parts += ["<h2>Fundamental Grasp Matrix</h2>", _table(["", ""], summary),
+              "<h3>What the hand controls (eq. 19, Sec. 3.2)</h3>",
+              _table(["property", "map", "size", "rank", "what it tells"], props),
               "<h3>Grasp compliance C_g = du / dw (the object's displacement per load)</h3>",
               _compliance_table(C, planar) if C.shape in ((3, 3), (6, 6)) else f"<p>{_vec(C)}</p>",
               "<h3>Subspaces (Sec. 4)</h3>", _table(["subspace", "dimension", "definition"], subspaces)]

@@ -150,6 +150,7 @@ class Validation:
         if self.hand is not None:
             lines += [line for line in self.hand.lines() if not line.startswith("  note:")]
         replayed = "solved" if self.mode == "statics" else "simulated"
+        dominated = []  # large relative errors of a tiny first order that still converge (explained in the verdict)
         for c in self.cases:
             lines.append(f"{c.label}: amplitudes {', '.join(f'{a:g}' for a in c.amplitudes)}"
                          + ("" if all(c.settled) else "  NOT SETTLED"))
@@ -169,6 +170,8 @@ class Validation:
                     if err[-1] > WRONG_ERROR and share < SMALL_SHARE and (order is None or order >= WRONG_ORDER):
                         lines[-1] += f"   (its first order is {share:.0e} of its reach" + (
                             ": the second order dominates)" if order is not None else ")")
+                        if order is not None:
+                            dominated.append((f"d{v}", max(err)))
                 if v in c.model_difference and c.model_difference[v] is not None:
                     lines[-1] += f"   (rolling model: {c.model_difference[v]:.1e} apart)"
             if c.undetermined:
@@ -204,6 +207,13 @@ class Validation:
         else:
             lines.append("verdict: the prediction agrees with the replay (no variable converges with order < "
                          f"{WRONG_ORDER:g} at errors above {WRONG_ERROR:g}, none is unresolved above it)")
+            if dominated:
+                names = sorted({name for name, _ in dominated})
+                lines[-1] += (f"; {len(dominated)} variable(s) with relative errors up to {max(e for _, e in dominated):.3g} "
+                              f"({', '.join(names)}, marked above) agree too: there the first-order change is below "
+                              f"{SMALL_SHARE:g} of what the input moves, so the second-order term is most of the "
+                              "replay's change, and the error still falls as the amplitude squared (order 2): a right "
+                              "linearization of a tiny first order")
         if self.failed:
             lines[-1] += (f"; {len(self.failed)} replay(s) did not finish (listed above): the prediction is checked at "
                           "the other amplitudes only")
