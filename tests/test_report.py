@@ -1,5 +1,9 @@
 """graspkit report: one self-contained HTML page, checked for content here and, where Chromium is
-installed, rendered in a real browser (every image loaded, no console error, not blank)."""
+installed, rendered in a real browser (every image loaded, no console error, not blank), as is
+every recording layout in Rerun's web viewer. The screenshots are saved, to look at: into
+$GRASPKIT_SCREENSHOTS where it is set, else beside the test's temporary files."""
+
+import os
 
 import re
 import shutil
@@ -21,6 +25,14 @@ SPEC = ROOT / "models" / "seed_power_grasp_synergy.toml"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
          "--disable-sync", "--no-first-run"]
+
+
+def _keep(shot: bytes, name: str, tmp_path: Path) -> Path:
+    folder = Path(os.environ.get("GRASPKIT_SCREENSHOTS") or tmp_path)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.png"
+    path.write_bytes(shot)
+    return path
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +78,7 @@ def _not_blank(png: bytes) -> bool:
     return pixels.std() > 10 and len(np.unique(pixels.reshape(-1, 3)[::97], axis=0)) > 50
 
 
-def test_the_report_renders_in_chromium(report):
+def test_the_report_renders_in_chromium(report, tmp_path):
     sync_api = _browser()
     errors = []
     with sync_api.sync_playwright() as p:
@@ -78,6 +90,7 @@ def test_the_report_renders_in_chromium(report):
         images = page.evaluate("() => [...document.images].map(i => [i.alt, i.complete && i.naturalWidth > 0])")
         shot = page.screenshot(full_page=True)
         browser.close()
+    _keep(shot, "report", tmp_path)
     assert len(images) >= 5 and all(ok for _, ok in images), images
     assert not errors, errors
     assert _not_blank(shot)
@@ -89,10 +102,20 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_the_web_viewer_opens_on_the_recording(tmp_path):
+#: one recording of each layout (graspkit.io.blueprint): the command that writes it
+LAYOUTS = {
+    "validation": ["validate", SPEC, "--dsigma-r", "1", "--amplitudes", "0.002,0.001"],
+    "subspace": ["animate", ROOT / "models" / "seed_power_grasp.toml", "--subspace", "pure_squeeze"],
+    "path": ["steer", ROOT / "models" / "seed_power_grasp.toml", "--target-u", "0,0,0.1", "--steps", "5"],
+    "forces": ["optimize", ROOT / "models" / "tripod_hand.toml"],
+}
+
+
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
+def test_the_web_viewer_opens_on_each_recording_layout(tmp_path, layout):
     sync_api = _browser()
     rrd = tmp_path / "v.rrd"
-    assert main(["validate", str(SPEC), "--dsigma-r", "1", "--amplitudes", "0.002,0.001", "--rrd", str(rrd)]) == 0
+    assert main([str(a) for a in LAYOUTS[layout]] + ["--rrd", str(rrd)]) == 0
     port, grpc = _free_port(), _free_port()
     viewer = subprocess.Popen([sys.executable, "-m", "graspkit", "view", str(rrd), "--web", "--port", str(port),
                                "--grpc-port", str(grpc)], stderr=subprocess.PIPE, text=True)
@@ -116,6 +139,7 @@ def test_the_web_viewer_opens_on_the_recording(tmp_path):
             time.sleep(15)  # the wasm viewer loads the recording and draws
             shot = page.screenshot()
             browser.close()
+        _keep(shot, f"viewer_{layout}", tmp_path)
         assert _not_blank(shot)
     finally:
         viewer.terminate()
