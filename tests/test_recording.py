@@ -196,11 +196,12 @@ def _hues(path):
 
 
 @pytest.mark.parametrize(("name", "least"), [("seed_power_grasp.toml", (500, 2000)), ("tripod_hand.toml", (3, 100)),
-                                             ("shadow_hand_grasp.toml", (500, 1000))])
+                                             ("shadow_hand_grasp.toml", (200, 300))])
 def test_render_shows_every_frame_and_preload_arrow(tmp_path, name, least):
     """Frames and arrows are drawn from the contacts outward through see-through geometry (they
     used to point into the object and vanish: 0 red pixels on the tripod and the Shadow hand).
-    The tripod's three normals run along its fingertip pads, which hide most of their red."""
+    The tripod's three normals run along its fingertip pads, which hide most of their red; the
+    Shadow hand's ten run through its see-through fingers (a frame on the ball: they are scaled to it)."""
     from test_models import needs
 
     needs(ROOT / "models" / name)

@@ -28,7 +28,7 @@ after) each shifted three arrow radii across the force, so that each shows even 
 | grey | preload fc0 at the reference |
 | blue | predicted fc0 + dfc of the current case (eq. 18) |
 | orange | simulated (the replay), or the pattern / path shown |
-| amber / green | a force optimization: before / after |
+| purple / green | a force optimization: before / after |
 """
 
 #: one colour per variable of the convergence plot

@@ -131,7 +131,9 @@ class Recorder:
                 continue
             gname = escape(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}")
             path = f"world/{names[b]}/{gname}" if b else f"world/{gname}"
-            rgba = (np.clip(m.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
+            rgba = np.clip(m.geom_rgba[g], 0, 1)
+            rgba[3] = min(rgba[3], SEE_THROUGH)  # the arrows' heads end inside the fingertips: seen through them
+            rgba = (rgba * 255).astype(np.uint8)
             self.rec.log(path, rr.Transform3D(translation=m.geom_pos[g], quaternion=_xyzw(m.geom_quat[g])), static=True)
             self.rec.log(
                 path,
@@ -175,6 +177,7 @@ class Recorder:
     def log_points(self, points) -> None:
         """The contact points, each labelled with its number (as in the printed tables)."""
         self.rec.log("contacts/points", self.rr.Points3D(np.asarray(points), radii=0.01 * self.arrow_scale_length,
+                                                         colors=[(30, 30, 30)] * len(points),
                                                          labels=[str(k) for k in range(len(points))],
                                                          show_labels=True))
 
@@ -214,6 +217,9 @@ class Recorder:
         self._extent = float(extent)
         self.arrow_scale = 0.2 * float(extent) / (force if force > 0 else 1.0)
 
+
+#: the opacity of every body (see-through, as in graspkit's pictures)
+SEE_THROUGH = 0.55
 
 PRELOAD, PREDICTED, SIMULATED = (120, 120, 120, 255), (60, 130, 255, 255), (255, 90, 40, 255)
 
@@ -391,14 +397,14 @@ def record_path(recorder: Recorder, manifold, path) -> None:
     recorder.send_blueprint(path_blueprint(_eye(m, d, points, manifold.grasp.spec.planar), top))
 
 
-BEFORE, AFTER, CONE = (255, 150, 40, 255), (40, 200, 90, 255), (200, 200, 210, 90)
+BEFORE, AFTER, CONE = (170, 70, 230, 255), (40, 200, 90, 255), (200, 200, 210, 90)
 
 
 def record_forces(recorder: Recorder, grasp, cones, result) -> None:
     """A contact-force optimization (:func:`graspkit.quality.optimization.optimize_forces`): the
     scene at the reference, every friction cone as a mesh opening outward from its contact (a
     force inside it points into the object from inside the cone), and the contact forces before
-    (orange) and after (green) as arrows ending on their contacts."""
+    (purple) and after (green) as arrows ending on their contacts."""
     m, d = grasp.scene.model, mujoco.MjData(grasp.scene.model)
     d.qpos[:] = grasp.scene.qpos_ref
     mujoco.mj_kinematics(m, d)

@@ -114,33 +114,48 @@ def grasp_image(grasp, *, width: int = 960, height: int = 720):
     normals = np.array([c.normal for c in grasp.contacts])
     obj = [g for g in range(m.ngeom) if m.geom_bodyid[g] == scene.object_body]
     radius = max(float(np.max(m.geom_rbound[obj])) if obj else 0.0, 1e-3)
-    hands = d.xpos[[c.hand_body for c in grasp.material]]
     centre = d.xpos[scene.object_body]
-    span = max(float(np.max(np.ptp(np.vstack([points, hands, centre - radius, centre + radius]), axis=0))), 1e-3)
+    # framed on the object, its contacts and their arrows (not on the hand's bodies: a palm's origin
+    # may lie at the wrist, far from the grasp)
+    span = max(float(np.max(np.ptp(np.vstack([points, centre - radius, centre + radius]), axis=0))), 1e-3)
     fmax = float(np.max(np.abs(grasp.fc))) if np.any(grasp.fc) else 1.0
-    scale = 0.4 * span / fmax
+    scale = 0.3 * span / fmax
     forces = np.array([c.frame @ (c.B.T @ np.asarray(info.preload))[:3] for c, info in zip(grasp.material, grasp.contacts)])
     axis, width_ = 0.25 * span, 0.015 * span
     tails = points - scale * forces
     axes = [contact_axes(c.frame, n) for c, n in zip(grasp.material, normals)]
     tips = [p + axis * a for p, ax_ in zip(points, axes) for a in ax_]
-    cam = _camera(np.vstack([points, hands, centre - radius, centre + radius, tails, tips]), grasp.spec.planar, distance=2.2)
+    cam = _camera(np.vstack([points, centre - radius, centre + radius, tails, tips]), grasp.spec.planar, distance=2.2)
     renderer.update_scene(d, camera=cam)
     for p, ax_, F in zip(points, axes, forces):
-        side = 1.5 * width_ * ax_[1]  # the normal beside the preload's arrow, which a normal force runs along
+        side = 3.0 * width_ * ax_[1]  # the normal beside the preload's arrow, which a normal force runs along
         _arrow(renderer.scene, p + side, p + side + axis * ax_[0], 0.5 * width_, (1, 0.1, 0.1, 1))
         for a, rgba in zip(ax_[1:], ((0.1, 0.8, 0.1, 1), (0.1, 0.3, 1, 1))):
             _arrow(renderer.scene, p, p + axis * a, 0.5 * width_, rgba)
         _arrow(renderer.scene, p - scale * F, p, width_, (1, 0.55, 0, 1))
+    spots = _inward_spots(renderer.scene.camera, points, points + 0.3 * radius * normals, width, height)
     image = renderer.render()
     renderer.close()
-    return _with_legend(image, "contact normal: red, out of the object (reversed), beside the preload; tangents t1 "
-                               "green, t2 blue;  preload: orange, ending on its contact")
+    big = float(np.max(np.linalg.norm(forces, axis=1))) if len(forces) else 0.0
+    return _with_legend(np.asarray(_numbered(image, spots)),
+                        "contact normal: red, out of the object (reversed), beside the preload; tangents t1 green, "
+                        f"t2 blue;  preload: orange, ending on its contact (largest {big:.3g} N);  contacts numbered")
+
+
+def _inward_spots(cameras, points, inward, width: int, height: int, least: float = 18.0) -> np.ndarray:
+    """Where each contact's number goes: from the contact's pixel towards the pixel of a point a
+    little inside the object (``inward``), at least ``least`` pixels away, off the arrows outside."""
+    at, towards = project(cameras, points, width, height), project(cameras, inward, width, height)
+    step = towards - at
+    norm = np.linalg.norm(step, axis=1, keepdims=True)
+    unit = np.where(norm > 1e-6, step / np.maximum(norm, 1e-6), np.sqrt(0.5))
+    return at + np.maximum(norm, least) * unit
 
 
 def _with_legend(pixels, text: str):
     """The picture with a white band along its bottom edge that says what its colours mean (black
-    on white: the band adds no coloured pixel; the picture keeps its size)."""
+    on white, wrapped to the picture's width: the band adds no coloured pixel; the picture keeps
+    its size)."""
     from PIL import Image, ImageDraw, ImageFont
 
     picture = Image.fromarray(pixels)
@@ -148,10 +163,21 @@ def _with_legend(pixels, text: str):
         font = ImageFont.load_default(size=max(10, picture.width // 70))
     except TypeError:  # Pillow < 10.1: the bitmap font
         font = ImageFont.load_default()
-    band = int(1.7 * getattr(font, "size", 11))
     draw = ImageDraw.Draw(picture)
+    lines, line = [], ""
+    for word in text.split(" "):
+        trial = f"{line} {word}" if line else word
+        if line and draw.textlength(trial, font=font) > picture.width - 12:
+            lines.append(line)
+            line = word
+        else:
+            line = trial
+    lines.append(line)
+    step = int(1.3 * getattr(font, "size", 11))
+    band = step * len(lines) + step // 2
     draw.rectangle([0, picture.height - band, picture.width, picture.height], fill="white")
-    draw.text((6, picture.height - band + band // 6), text, fill="black", font=font)
+    for k, words in enumerate(lines):
+        draw.text((6, picture.height - band + step // 4 + k * step), words, fill="black", font=font)
     return picture
 
 
@@ -254,7 +280,7 @@ def render_forces(grasp, cones, result, out: str | Path, *, width: int = 960, he
                   edges: int = 12) -> Path:
     """A PNG of a contact-force optimization: each friction cone as a wire cone (grey, half-angle
     atan(mu)) opening outward from its contact, the contact forces before (wide, translucent
-    orange) and after (narrow green, inside it where they agree) ending on it, each contact's
+    purple) and after (narrow green, inside it where they agree) ending on it, each contact's
     number as in the printed table, the hand and object see-through, and a legend with the force
     scale."""
     out = _output(out, force)
@@ -293,7 +319,7 @@ def forces_image(grasp, cones, result, *, width: int = 960, height: int = 720, e
             if not grasp.spec.planar:
                 _line(renderer.scene, v, rim[(k + 1) % len(rim)], 2, grey)
     for p, F in zip(points, before):  # wide and translucent, so that an equal "after" shows inside it
-        _arrow(renderer.scene, p - scale * F, p, 0.045 * span, (1, 0.55, 0, 0.45))
+        _arrow(renderer.scene, p - scale * F, p, 0.045 * span, (0.65, 0.25, 0.9, 0.5))
     for p, F in zip(points, after):
         _arrow(renderer.scene, p - scale * F, p, 0.018 * span, (0.1, 0.8, 0.3, 1))
     labels = _label_spots(renderer.scene.camera, points, rims, project(renderer.scene.camera, d.xpos[obj], width, height)[0],
@@ -302,7 +328,7 @@ def forces_image(grasp, cones, result, *, width: int = 960, height: int = 720, e
     renderer.close()
     picture = _numbered(image, labels)
     big = lambda f: float(np.linalg.norm(f, axis=1).max())  # noqa: E731
-    return _with_legend(np.asarray(picture), f"contact forces before: wide orange (largest {big(before):.3g} N);  after: "
+    return _with_legend(np.asarray(picture), f"contact forces before: wide purple (largest {big(before):.3g} N);  after: "
                                              f"narrow green (largest {big(after):.3g} N);  friction cones: grey;  "
                                              "numbers as in the table")
 
