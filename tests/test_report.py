@@ -44,7 +44,8 @@ def report(tmp_path_factory):
 
 def test_the_report_holds_every_section_and_needs_no_other_file(report):
     page = report.read_text()
-    for heading in ("The grasp", "Contacts", "Fundamental Grasp Matrix", "Subspaces (Sec. 4)",
+    for heading in ("In short", "The grasp", "Contacts", "Fundamental Grasp Matrix", "What the hand controls (eq. 19, Sec. 3.2)",
+                    "Subspaces (Sec. 4)",
                     "Basis vectors of the subspaces", "Validation", "Quality", "A steered path (Sec. 5)"):
         assert f">{heading}<" in page, heading
     images = re.findall(r"<img alt='([^']*)' src='([^']*)'", page)
@@ -53,6 +54,10 @@ def test_the_report_holds_every_section_and_needs_no_other_file(report):
     assert not re.search(r"(src|href)=['\"](http|//|file:)", page)  # self-contained
     assert page.count("planar_hard_finger") == 4  # one row per contact
     assert "29 x 33, rank 29" in page and "verdict: the prediction agrees" in page
+    # the summary says what the analysis found, with the subspaces' dimensions the table lists
+    assert "A planar grasp of the object by 4 contacts" in page and "1 pure squeeze(s)" in page
+    assert "Replayed in simulation (statics mode), the prediction agrees" in page
+    assert "<td>controllable internal forces</td><td>dfc per dsigma_r (-R_f)</td><td>8 x 1</td><td>1</td>" in page
 
 
 def test_the_report_refuses_what_it_should(tmp_path, capsys, report):

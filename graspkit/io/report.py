@@ -89,7 +89,8 @@ def convergence_png(validation) -> bytes:
 def _table(header: list[str], rows: list[list]) -> str:
     head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows)
-    return f"<table><tr>{head}</tr>{body}</table>"
+    top = f"<tr>{head}</tr>" if any(header) else ""
+    return f"<table>{top}{body}</table>"
 
 
 def _clean(v) -> np.ndarray:
@@ -112,6 +113,33 @@ def _compliance_table(C: np.ndarray, planar: bool) -> str:
     return _table([""] + w, [[u[i]] + [f"{x:.4g}" for x in row] for i, row in enumerate(C)])
 
 
+def _in_short(grasp, result, validation) -> str:
+    """What the grasp is and what the analysis found, in a few sentences with their reasons."""
+    dec, cf, fgm = result.decomposition, result.canonical, result.fgm
+    models = sorted({c.model.replace("_", " ") for c in grasp.contacts})
+    dims = {name: s.dim for name, s in dec.subspaces.items()}
+    say = [f"A {'planar' if grasp.spec.planar else 'spatial'} grasp of the object by {len(grasp.contacts)} contacts "
+           f"({', '.join(models)}) of a hand of {len(grasp.joints)} joints, actuated through "
+           f"{' -> '.join(fgm.actuation.parts).replace('_', ' ')}; its reference input is d{cf.inputs[1]}."]
+    say.append(f"With the load unchanged, the inputs reach an internal subspace of dimension {dims.get('internal', 0)}: "
+               f"{dims.get('pure_squeeze', 0)} pure squeeze(s) (contact forces change, the object stays), "
+               f"{dims.get('spurious_squeeze', 0)} spurious squeeze(s) (forces and object change together), "
+               f"{dims.get('kinematic_grasp', 0)} kinematic grasp displacement(s) (the object moves, the forces stay)"
+               + (f" and {dims['redundant_motions']} redundant motion(s) (only the hand moves)"
+                  if dims.get("redundant_motions") else "") + "; "
+               f"{dims.get('external_structural', 0)} load direction(s) are held by the structure alone, the actuation "
+               "level fixed (external structural forces).")
+    gws = result.quality.gws if result.quality is not None else None
+    if gws is not None and gws.force_closure is not None:
+        say.append(f"By its friction cones it is {'' if gws.force_closure else 'not '}in force closure "
+                   f"(grasp wrench space epsilon {gws.epsilon:.3g}).")
+    if validation is not None:
+        verdict = validation.report().strip().splitlines()[-1].removeprefix("verdict: ")
+        verdict = verdict.replace("marked above", "marked in the validation below")
+        say.append(f"Replayed in simulation ({validation.mode} mode), {verdict}.")
+    return "<p>" + " ".join(html.escape(x) for x in say) + "</p>"
+
+
 def write_report(out: str | Path, *, grasp, result, picture, strips: dict, validation=None, path_picture=None,
                  path_summary: str = "", notes=(), force: bool = False) -> Path:
     """Write the page. ``picture`` and the ``strips`` values ({subspace name: image}) and
@@ -126,6 +154,7 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
     parts = [f"<h1>graspkit report: {html.escape(Path(grasp.spec.path).name)}</h1>",
              f"<p class='note'>{datetime.date.today().isoformat()}; MJCF {html.escape(Path(grasp.spec.mjcf).name)}; "
              f"actuation {html.escape(' -> '.join(fgm.actuation.parts))}</p>",
+             "<h2>In short</h2>", _in_short(grasp, result, validation),
              "<h2>The grasp</h2>", f"<img alt='the grasp' src='{_data_uri(_png(picture))}'>",
              "<p class='note'>Hand and object are drawn see-through, so that no arrow hides behind them.</p>"]
     rows = [[c.index, c.hand_body, c.hand_geom, c.object_geom, c.model, _vec(c.point), _vec(c.normal), _vec(c.preload),
