@@ -113,6 +113,61 @@ def _compliance_table(C: np.ndarray, planar: bool) -> str:
     return _table([""] + w, [[u[i]] + [f"{x:.4g}" for x in row] for i, row in enumerate(C)])
 
 
+#: each quality index: SynGrasp's function and what it tells, in one line
+INDICES = {
+    "min_singular_value_G": ("SGminSVG", "sigma_min(G): the least wrench the contacts resist per unit contact force; "
+                                         "0 where G loses rank"),
+    "isotropy_index": ("SGgraspIsotropyIndex", "sigma_min(G) / sigma_max(G): 1 where the contacts resist every wrench "
+                                               "direction alike"),
+    "distance_singular_configuration": ("SGdistSingularConfiguration", "sigma_min(H_O): 0 where the hand loses an "
+                                                                       "object motion direction"),
+    "manipulability_ellipsoid_volume": ("SGmanipEllipsoidVolume", "prod sigma(H_O): how much object motion a unit "
+                                                                  "joint motion makes, over all directions"),
+    "uniform_transformation": ("SGunifTransf", "sigma_max(H_O) / sigma_min(H_O): 1 where joint motion maps to object "
+                                               "motion alike in every direction; inf at a singular configuration"),
+}
+
+ELLIPSOIDS = {
+    "kinematic": "object motion per unit reference input, over the kinematic grasp displacements",
+    "force": "object wrench per unit actuation force with the object held; unbounded: wrenches the structure holds",
+    "compliance": "object displacement per unit load (C_g's eigenvalues)",
+}
+
+
+def _quality_html(q) -> str:
+    """SynGrasp's indices as a table with their meanings, the ellipsoids, the grasp wrench space
+    and SoftGrasp's classes in sentences, and what could not be computed."""
+    out = []
+    if q.indices is not None:
+        rows = []
+        for name, value in q.indices.to_dict().items():
+            g_only = name in ("min_singular_value_G", "isotropy_index")  # of G alone: the same with synergies
+            syn = getattr(q.synergy_space, name) if q.synergy_space is not None and not g_only else None
+            rows.append([name.replace("_", " "), f"{value:.4g}", "" if syn is None else f"{syn:.4g}", *INDICES[name][::-1]])
+        head = ["index", "hand (G, J)", "synergies (G, J S)" if q.synergy_space is not None else "", "what it tells",
+                "SynGrasp"]
+        out.append(_table(head, rows))
+    rows = []
+    for name, e in q.ellipsoids.items():
+        axes = ", ".join(f"{a:.4g}" for a in e.semi_axes) or "none"
+        unbounded = e.unbounded.shape[1] if e.unbounded is not None else 0
+        rows.append([name, axes, unbounded, ELLIPSOIDS.get(name, "")])
+    if rows:
+        out.append(_table(["ellipsoid", "semi-axes", "unbounded axes", "what it tells"], rows))
+    say = []
+    if q.gws is not None:
+        g = q.gws
+        say.append(f"Grasp wrench space ({g.norm}, {g.edges} cone edges, torque scale {g.torque_scale:.3g} m): epsilon "
+                   f"{g.epsilon:.4g} (the largest wrench of any direction the unit contact forces resist), volume "
+                   f"{g.volume:.4g}; {'in' if g.force_closure else 'not in'} force closure.")
+    flags = q.classification.flags()
+    say.append("SoftGrasp's classes: " + ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in flags.items()) + ".")
+    out.append("<p>" + " ".join(html.escape(x) for x in say) + "</p>")
+    if q.notes:
+        out.append("<ul>" + "".join(f"<li class='note'>{html.escape(n)}</li>" for n in q.notes) + "</ul>")
+    return "".join(out)
+
+
 def _in_short(grasp, result, validation) -> str:
     """What the grasp is and what the analysis found, in a few sentences with their reasons."""
     dec, cf, fgm = result.decomposition, result.canonical, result.fgm
@@ -193,7 +248,7 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
         parts += ["<h2>Validation</h2>", f"<img alt='convergence plot' src='{_data_uri(convergence_png(validation))}'>",
                   f"<pre>{html.escape(validation.report())}</pre>"]
     if result.quality is not None:
-        parts += ["<h2>Quality</h2>", f"<pre>{html.escape(chr(10).join(result.quality.report_lines()))}</pre>"]
+        parts += ["<h2>Quality</h2>", _quality_html(result.quality)]
     if path_picture is not None:
         parts += ["<h2>A steered path (Sec. 5)</h2>", f"<p>{html.escape(path_summary)}</p>",
                   f"<div class='strip'><img alt='steered path' src='{_data_uri(_png(path_picture))}'></div>"]
