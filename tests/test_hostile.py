@@ -196,7 +196,7 @@ mujoco.mj_step(m, d)  # MuJoCo warns: bad qacc
 @pytest.mark.parametrize("quiet", [False, True])
 def test_mujoco_writes_no_log_into_the_users_folder(tmp_path, quiet):
     """MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working folder; the CLI keeps them out."""
-    code = MUJOCO_WARNS.format(quiet="\nfrom graspkit.commands import mujoco_quietly\nmujoco_quietly()" if quiet else "")
+    code = MUJOCO_WARNS.format(quiet="\nfrom graspkit.cli.common import mujoco_quietly\nmujoco_quietly()" if quiet else "")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "MUJOCO_LOG.TXT").exists() is not quiet  # without the CLI's handler, MuJoCo does write it

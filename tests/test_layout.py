@@ -19,6 +19,7 @@ ALLOWED = {
     "sim": {"model", "algebra", "scene"},
     "io": {"model", "algebra", "scene", "sim"},
     "batch": {"model", "algebra", "quality", "scene", "sim", "io", "analysis"},  # on top: drives the whole analysis
+    "cli": {"model", "algebra", "quality", "scene", "sim", "io", "batch", "analysis", "__init__", "__version__"},  # the top: each command
 }
 #: modules every stage may import: the exception hierarchy, the lazy re-export helper, BLAS threads,
 #: wall-clock budgets, child processes that die with their parent
@@ -66,7 +67,7 @@ def violations(path: Path, parts: tuple[str, ...]) -> list[str]:
                 out.append(f"{where}: the {stage} stage imports {top}")
             continue
         head = inner[0] if inner else None
-        if head == "cli" and parts != ("__main__",):
+        if head == "cli" and parts != ("__main__",) and stage != "cli":
             out.append(f"{where}: imports graspkit.cli (nothing imports the command line)")
             continue
         if stage is None or head is None or head in BASE or head == stage:
@@ -100,13 +101,17 @@ def test_every_stage_folder_is_a_known_stage():
         (("algebra", "fgm"), "from graspkit.scene.grasp import Grasp\n", "the algebra stage imports graspkit.scene"),
         (("sim", "springs"), "from .. import cli\n", "imports graspkit.cli"),
         (("analysis",), "from .cli import main\n", "imports graspkit.cli"),
-        (("batch", "run"), "from ..commands import cmd_batch\n", "the batch stage imports graspkit.commands"),
+        (("batch", "run"), "from ..cli.batch import run\n", "imports graspkit.cli"),
+        (("cli", "steer"), "from ..batch import run_batch\nfrom .common import progress\n", "never"),
     ],
 )
 def test_a_forbidden_import_is_caught(tmp_path, module, source, expected):
     path = tmp_path / "m.py"
     path.write_text(source)
     found = violations(path, module)
+    if expected == "never":  # the command line may import every stage and its own helpers
+        assert found == []
+        return
     assert len(found) == 1 and expected in found[0] and ":" in found[0]
 
 
@@ -126,6 +131,17 @@ def test_no_module_or_class_outgrows_a_screen_or_two():
             if isinstance(node, ast.ClassDef) and node.end_lineno - node.lineno + 1 > 200:
                 long_classes.append(f"{'/'.join(parts)}.{node.name}: {node.end_lineno - node.lineno + 1} lines")
     assert not long_modules and not long_classes, long_modules + long_classes
+
+
+def test_the_command_line_is_one_command_a_module():
+    """graspkit/cli/: each command's module holds its parser and its body, none above ~300 lines."""
+    from graspkit.cli.main import COMMANDS
+
+    for name, module in COMMANDS.items():
+        assert callable(getattr(module, "add_parser", None)) and callable(getattr(module, "run", None)), name
+    long = [f"{p.name}: {len(p.read_text().splitlines())}" for p in (PKG / "cli").glob("*.py")
+            if len(p.read_text().splitlines()) > 300]
+    assert not long, long
 
 
 def test_the_readme_layout_table_matches_the_tree():

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspkit.cli import main, view_command, viewer_url
+from graspkit.cli import main
+from graspkit.cli.view import view_command, viewer_url
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "models" / "seed_power_grasp_synergy.toml"

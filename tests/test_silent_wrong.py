@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspkit.cli import _vector, main
+from graspkit.cli import main
+from graspkit.cli.common import vector as _vector
 from graspkit.errors import SceneError, SpecError
 from graspkit.scene.grasp import load_grasp
 

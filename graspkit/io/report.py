@@ -224,7 +224,7 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
     subspaces = [[name, s.dim, getattr(dec.tasks.get(name), "description", "")] for name, s in dec.subspaces.items()]
     C = np.asarray(cf.grasp_compliance, float)
     planar = C.shape == (3, 3)
-    from ..analysis import MEANINGS, property_table
+    from ..algebra.properties import MEANINGS, property_table
 
     props = [[p.name.replace("_", " "), p.maps, f"{p.value.shape[0]} x {p.value.shape[1]}", p.rank, MEANINGS[p.name]]
              for p in property_table(cf, dec)]
