@@ -223,3 +223,41 @@ def test_commands_that_do_not_render_import_no_gl(env, expected):
     probe = _GL_PROBE.format(argv='"analyze", ' + repr(str(root / "models" / "seed_power_grasp.toml")))
     out = subprocess.run([sys.executable, "-c", probe], env={**base, **env}, capture_output=True, text=True, timeout=120)
     assert out.stdout.strip().splitlines()[-1] == expected, out.stderr
+
+
+class _Terminal:
+    """A stderr that says it is a terminal, keeping what is written."""
+
+    def __init__(self):
+        import io
+
+        self.buffer = io.StringIO()
+
+    def isatty(self):
+        return True
+
+    def write(self, text):
+        return self.buffer.write(text)
+
+    def flush(self):
+        pass
+
+
+def test_progress_is_a_bar_on_a_terminal_and_plain_lines_elsewhere(monkeypatch, capsys):
+    """Counted work (validation replays) is one bar redrawn in place on a terminal, with its rate
+    and time left, ended by a newline; in a log each step is one plain line, printed once."""
+    spec = str(Path(__file__).resolve().parents[1] / "models" / "seed_power_grasp_synergy.toml")
+    argv = ["validate", spec, "--dsigma-r", "1", "--amplitudes", "0.004,0.002,0.001"]
+    assert main(argv) == 0
+    plain = capsys.readouterr().err.splitlines()
+    steps = [line for line in plain if line.startswith("graspkit: [")]
+    assert steps == [f"graspkit: [{k}/3] input at amplitude {a}" for k, a in ((1, 0.004), (2, 0.002), (3, 0.001))]
+    assert len(plain) == len(set(plain))  # each line once
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(argv) == 0
+    drawn = terminal.buffer.getvalue()
+    frames = drawn.split("\r\033[K")[1:]
+    assert len(frames) == 3 and all(f.startswith("graspkit: [") and "/s, " in f for f in frames)
+    assert "0/3" in frames[0] and "2/3" in frames[-1] and ("s left" in frames[-1] or "time left -" in frames[-1])
+    assert "\ngraspkit: [" not in drawn  # redrawn in place, not one line per step

@@ -23,7 +23,7 @@ ALLOWED = {
 }
 #: modules every stage may import: the exception hierarchy, the lazy re-export helper, BLAS threads,
 #: wall-clock budgets, child processes that die with their parent
-BASE = {"errors", "_lazy", "_threads", "_budget", "_process"}
+BASE = {"errors", "_lazy", "_threads", "_budget", "_process", "_progress"}
 #: third-party packages the matrix-level stages never import
 HEAVY = {"mujoco", "rerun", "trimesh", "PIL", "matplotlib", "ray", "pyarrow"}
 PURE = {"model", "algebra", "quality"}

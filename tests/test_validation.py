@@ -117,7 +117,7 @@ def test_validate_cli_json(capsys):
     assert set(case["relative_error"]) == set(case["order"]) == {"fc", "u", "q", "tau", "sigma", "eta"}
     assert case["relative_error"]["u"] is None  # eq. (33): du = 0, nothing to compare
     assert case["order"]["fc"] >= 1.9 and all(case["settled"])
-    assert "settling" in captured.err or "[1/3]" in captured.err  # progress is shown
+    assert "settling" not in captured.err and "[1/3]" not in captured.err  # --json: the document alone, no progress
 
 
 def test_validate_cli_errors(capsys):

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._progress import Step
 from ..errors import InputError
 from .dataset import Entry, SpecRows, entries, load_rows
 from .engines import WorkerLost, make_engine
@@ -208,7 +209,8 @@ def _schedule(eng, todo: _Rows, sink, report: BatchReport, fixed: int | None, pr
                              "error": f"{exc}: this row killed its worker when run alone"}])
         now = time.perf_counter()
         if progress is not None and (now - last > 1.0 or not (todo.left or inflight or suspects)):
-            progress(_bar(report, now - start))
+            progress(Step(_bar(report, now - start), report.done, report.total - report.skipped,
+                          f"rows ({report.failed} failed)"))
             last = now
     report.elapsed = time.perf_counter() - start
     if times:

@@ -7,6 +7,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from .._progress import Step
 from ..errors import InputError
 
 
@@ -25,8 +26,52 @@ VECTOR_OPTIONS = ("--dw", "--du", "--dsigma-r", "--deta", "--dq-r", "--dtau", "-
 ACTUATION_INPUTS = ("dsigma_r", "deta", "dq_r", "dtau", "dsigma")
 
 
-def progress(message: str) -> None:
-    print(f"graspkit: {message}", file=sys.stderr)
+class Progress:
+    """Progress on stderr. On a terminal a :class:`~graspkit._progress.Step` (work that counts) is
+    one bar redrawn in place: done of total, the rate and the time left by this clock, the unit at
+    hand; every other message, and every message where stderr is not a terminal (a log, a pipe), is
+    one plain line, printed once. ``quiet`` (``--json``): no progress at all."""
+
+    def __init__(self) -> None:
+        self.quiet, self._open, self._since = False, False, {}
+
+    def __call__(self, message: str) -> None:
+        if self.quiet:
+            return
+        stream = sys.stderr
+        if isinstance(message, Step) and message.total > 0 and getattr(stream, "isatty", lambda: False)():
+            self._draw(message, stream)
+            return
+        self.end_line(stream)
+        print(f"graspkit: {message}", file=stream)
+
+    def end_line(self, stream=None) -> None:
+        if self._open:
+            (stream or sys.stderr).write("\n")
+            self._open = False
+
+    def _draw(self, step: Step, stream) -> None:
+        import shutil
+        import time
+
+        now = time.perf_counter()
+        start = self._since.setdefault(step.total, (now, step.done))
+        done_here, elapsed = step.done - start[1], now - start[0]
+        rate = done_here / elapsed if elapsed > 0 and done_here > 0 else 0.0
+        left = f"{(step.total - step.done) / rate:.0f} s left" if rate > 0 else "time left -"
+        bar = "#" * int(24 * step.done / step.total)
+        line = f"graspkit: [{bar:24s}] {step.done}/{step.total}  {rate:.3g}/s, {left}  {step.label}"
+        width = shutil.get_terminal_size((100, 20)).columns
+        stream.write("\r\033[K" + line[: width - 1])
+        stream.flush()
+        self._open = True
+        if step.done >= step.total:
+            self.end_line(stream)
+            self._since.pop(step.total, None)
+
+
+#: the progress every command reports through (quiet under --json)
+progress = Progress()
 
 
 def warn_hand(path, check: dict) -> None:

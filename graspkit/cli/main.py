@@ -33,7 +33,7 @@ from .. import __version__
 from ..errors import GraspkitError
 from . import (analyze, animate, batch, extract, optimize, quality, render, report, steer, symbolic, validate,
                view)
-from .common import choose_gl, join_negative_vectors, mujoco_quietly
+from .common import choose_gl, join_negative_vectors, mujoco_quietly, progress
 
 #: every command by name: its module, which has ``add_parser(sub)`` and ``run(args)``
 COMMANDS = {m.__name__.rsplit(".", 1)[1]: m for m in (analyze, extract, validate, animate, steer, optimize, quality,
@@ -71,6 +71,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parse(join_negative_vectors(sys.argv[1:] if argv is None else argv))
     choose_gl(args.command)
+    progress.quiet = bool(getattr(args, "json", False))  # a JSON document alone: no progress lines
     from .._threads import limit_process
 
     limit_process()  # the command's own process: small dense algebra runs fastest on one BLAS thread
@@ -79,6 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             mujoco_quietly()
         return COMMANDS[args.command].run(args)
     except GraspkitError as exc:
+        progress.end_line()
         print(f"graspkit: error: {exc}", file=sys.stderr)
         return 2
     except ModuleNotFoundError as exc:
@@ -87,6 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("graspkit: error: this needs sympy (pip install 'graspkit[symbolic]')", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        progress.end_line()
         print("graspkit: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. piped into head: stop quietly

@@ -21,6 +21,7 @@ import numpy as np
 
 from .._threads import one_blas_thread
 from .._process import die_with_parent
+from .._progress import Step
 from ..errors import InputError, SimulationError
 
 __all__ = ["run_replays", "available_cores", "check_workers"]
@@ -55,7 +56,7 @@ def run_replays(replay, inputs: Sequence[tuple[np.ndarray, np.ndarray]], *, work
         out = []
         for k, (dw, dref) in enumerate(inputs):
             if progress is not None:
-                progress(f"[{k + 1}/{n}] {labels[k]}")
+                progress(Step(f"[{k + 1}/{n}] {labels[k]}", k, n, labels[k]))
             try:
                 out.append(replay.run(dw=dw, dref=dref, progress=progress))
             except SimulationError as exc:
@@ -78,7 +79,8 @@ def run_replays(replay, inputs: Sequence[tuple[np.ndarray, np.ndarray]], *, work
                 _merge(replay, notes, resolution)
                 if progress is not None:
                     elapsed = time.perf_counter() - start
-                    progress(f"[{done}/{n}] {labels[k]} done ({elapsed:.0f} s, about {elapsed / done * (n - done):.0f} s left)")
+                    progress(Step(f"[{done}/{n}] {labels[k]} done ({elapsed:.0f} s, about {elapsed / done * (n - done):.0f} s "
+                                  "left)", done, n, f"{labels[k]} done"))
     finally:
         _REPLAY = None
     return results

@@ -34,6 +34,7 @@ import numpy as np
 from ..algebra.canonical import canonical_form
 from ..algebra.decomposition import decompose
 from ..algebra.fgm import assemble_fgm
+from .._progress import Step
 from ..errors import GraspkitError, InputError, SimulationError
 from ..scene.grasp import Grasp
 from .verdict import Case, Validation
@@ -203,7 +204,7 @@ def validate(
         sims, preds, settled, residual, undetermined, creeps, held = [], [], [], [], [], [], []
         for a in amplitudes:
             if progress is not None and runs is None:
-                progress(f"[{done + 1}/{total}] {label} at amplitude {a:g}")
+                progress(Step(f"[{done + 1}/{total}] {label} at amplitude {a:g}", done, total, f"{label} at amplitude {a:g}"))
             pred = cf.response({"w": a * dw, ref: a * dsr})
             if on_case is not None:
                 on_case(label, a, a * dw, a * dsr, pred)
