@@ -1,15 +1,15 @@
 #!/usr/bin/env python3
-"""Regenerate the README's figures from the bundled models.
+"""Regenerate the documentation's figures (docs/img) from the bundled models.
 
     MUJOCO_GL=egl python scripts/figures.py
 
-writes scripts/figures/steer_rotation.png (the paper's square turned by 0.2 rad through the
-kinematic grasp displacements of the fully actuated hand), scripts/figures/steer_slip.png
-(the same grasp loaded sideways until a contact slips) and scripts/figures/optimize_tripod.png
+writes docs/img/steer_rotation.png (the paper's square turned by 0.2 rad through the
+kinematic grasp displacements of the fully actuated hand), docs/img/steer_slip.png
+(the same grasp loaded sideways until a contact slips) and docs/img/optimize_tripod.png
 (the tripod hand's contact forces before and after the contact-force optimization) and, where
-Debian's Chromium and playwright are installed, scripts/figures/viewer_validation.png (the web
+Debian's Chromium and playwright are installed, docs/img/viewer_validation.png (the web
 viewer opened on a validation recording of the paper's synergy grasp, as `graspkit view --web`
-serves it) and scripts/figures/report.png (the top of `graspkit report`'s page).
+serves it) and docs/img/report.png (the top of `graspkit report`'s page).
 """
 
 from pathlib import Path
@@ -21,7 +21,7 @@ from graspkit.sim.manifold import Manifold
 from graspkit.sim.steering import LoadPath, ObjectMotion, steer
 
 ROOT = Path(__file__).resolve().parents[1]
-OUT = ROOT / "scripts" / "figures"
+OUT = ROOT / "docs" / "img"
 
 
 def main() -> None:

@@ -144,9 +144,8 @@ def test_the_command_line_is_one_command_a_module():
     assert not long, long
 
 
-def test_the_readme_layout_table_matches_the_tree():
-    readme = (PKG.parent / "README.md").read_text()
-    section = readme[readme.index("## Layout") :]
+def test_the_docs_layout_table_matches_the_tree():
+    section = (PKG.parent / "docs" / "reference" / "layout.md").read_text()
     rows = [line for line in section.splitlines() if line.startswith("| ") and "`graspkit/" in line]
     listed = set()
     for row in rows:
@@ -155,5 +154,5 @@ def test_the_readme_layout_table_matches_the_tree():
             if name.endswith(".py"):
                 listed.add(folder + name)
     actual = {str(p.relative_to(PKG)) for p in PKG.rglob("*.py") if not p.name.startswith("_")}
-    assert actual == listed, f"in the tree, not the README: {sorted(actual - listed)}; " \
-                             f"in the README, not the tree: {sorted(listed - actual)}"
+    assert actual == listed, f"in the tree, not docs/reference/layout.md: {sorted(actual - listed)}; " \
+                             f"in docs/reference/layout.md, not the tree: {sorted(listed - actual)}"

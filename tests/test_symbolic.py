@@ -97,7 +97,7 @@ def test_symbolic_cli(capsys):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_the_readme_forms_of_rf_and_cg(seed):
-    """The compact forms of R_f and C_g that the README documents (named sub-expressions of
+    """The compact forms of R_f and C_g that docs/guides/symbolic.md documents (named sub-expressions of
     what symbolic GEROME-B prints) equal the numeric canonical form."""
     m = random_model(seed, spatial=bool(seed % 2), fingers=3, joints=3, synergies=2)
     cf = canonical_form(assemble_fgm(m))
@@ -190,7 +190,7 @@ def test_symbolic_cli_prints_the_shared_form_and_progress(capsys):
     captured = capsys.readouterr()
     body = captured.out.splitlines()[1:]
     assert "X1 = " in captured.out and "R_fc = " in captured.out and max(len(line) for line in body) < 120
-    # the README's notation: K_o, V, P, U, and R_f = -P (U + K_q)^-1 K_q S [S^T U (U + K_q)^-1 K_q S + ...]^-1 K_sigma
+    # docs/guides/symbolic.md's notation: K_o, V, P, U, and R_f = -P (U + K_q)^-1 K_q S [S^T U (U + K_q)^-1 K_q S + ...]^-1 K_sigma
     assert "  K_o = G*K_c*G.T - U_g" in body and "  V = K_o**(-1)*G*K_c*J" in body and "  P = K_c*(J - G.T*V)" in body
     rf = next(line for line in body if line.startswith("R_fc = "))
     x = rf.split("*K_q*S*")[1].split("*")[0]

@@ -126,7 +126,7 @@ class SymbolicCanonical:
 
     def shared_expressions(self, *, named: bool = True) -> tuple[list, dict, dict]:
         """(definitions [(name, expression)], W, R): the blocks in terms of their common
-        sub-expressions, each named once: with ``named``, those that are the README's K_o, V, P,
+        sub-expressions, each named once: with ``named``, those that are docs/guides/symbolic.md's K_o, V, P,
         U (:mod:`graspkit.algebra.symbolic_names`) by those names, the others X1, X2, ... (a bare
         transpose is not named)."""
         import sympy as sp

@@ -1,4 +1,4 @@
-"""The symbolic blocks in the notation of the README (and of the derivation of eq. 23):
+"""The symbolic blocks in the notation of docs/guides/symbolic.md (and of the derivation of eq. 23):
 
     K_o = G K_c G^T - U_g                       object stiffness through the contacts
     V   = K_o^-1 G K_c J                        object motion per joint motion (dw = 0)

@@ -9,7 +9,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("batch", help="analyze many grasps (specs x configurations) locally or on a Ray cluster",
                        description="Analyze every configuration of every spec of INPUT (a spec with its CONFIGS file, "
                        "a folder of specs with their configurations beside them, or a list file); one row of results "
-                       "per grasp, streamed to RESULTS. The README's 'Batches' section has the formats and the columns.")
+                       "per grasp, streamed to RESULTS. docs/guides/batches.md has the formats and the columns.")
     p.add_argument("input", metavar="INPUT", help="SPEC.toml, a folder of specs, or a list file (.txt)")
     p.add_argument("configs", metavar="CONFIGS", nargs="?", default=None,
                    help="the spec's configurations (.npz qpos/object_pose, .csv or .parquet by joint name); "

@@ -122,8 +122,8 @@ def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
         raise MatrixFileError(f"{path} is a folder; expected a grasp spec (.toml) or a matrix file ({', '.join(SUFFIXES)})")
     if path.suffix.lower() == ".xml":
         beside = path.with_suffix(".toml")
-        raise MatrixFileError(f"{path} is an MJCF scene; graspkit reads a grasp spec (.toml) that names it (README, "
-                              "'Grasp specs')" + (f": {beside} is beside it" if beside.is_file() else ""))
+        raise MatrixFileError(f"{path} is an MJCF scene; graspkit reads a grasp spec (.toml) that names it (the "
+                              "spec keys: docs/reference/spec.md)" + (f": {beside} is beside it" if beside.is_file() else ""))
     if path.suffix.lower() not in SUFFIXES:
         raise MatrixFileError(f"{path}: unknown file type {path.suffix or '(none)'!r}; expected a grasp spec (.toml) or a "
                               f"matrix file ({', '.join(SUFFIXES)})")

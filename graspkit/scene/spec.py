@@ -94,6 +94,7 @@ import numpy as np
 from ..errors import InputError, SpecError
 from ..model.actuation import actuation
 from .contact_models import CONTACT_MODELS, FRAMES, PLANAR_MODELS
+from .spec_keys import SPEC_KEYS
 from .spec_table import STEP_RANGE, Table, in_scale, read_friction  # noqa: F401 - STEP_RANGE re-exported
 
 __all__ = [
@@ -237,15 +238,13 @@ def load_spec(path: str | Path) -> GraspSpec:
 
 def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     path = Path(path)
-    sections = ("reference", "contacts", "preload", "stiffness", "actuation", "synergy", "tendon", "inputs", "conventions",
-                "extraction")
-    top = Table(path, "", doc, ("mjcf", "object", "planar", "hand_joints", "leave_out", *sections))
+    sections = tuple(k for k in SPEC_KEYS if k)
+    top = Table(path, "", doc, (*SPEC_KEYS[""], *sections))
     mjcf = Path(top.string("mjcf", required=True))
     mjcf = mjcf if mjcf.is_absolute() else (path.parent / mjcf)
     planar = top.boolean("planar", False)
 
-    t = Table(path, "reference", doc.get("reference", {}), ("source", "keyframe", "ctrl", "duration", "velocity_tolerance",
-                                                                   "budget"))
+    t = Table(path, "reference", doc.get("reference", {}), tuple(SPEC_KEYS["reference"]))
     source = t.choice("source", "keyframe" if "keyframe" in t.table else "qpos0", REFERENCE_SOURCES)
     ctrl = t.get("ctrl", {})
     if not isinstance(ctrl, dict) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in ctrl.values()):
@@ -264,7 +263,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     if source == "keyframe" and reference.keyframe is None:
         raise SpecError(f"{t.name('keyframe')} is missing; reference.source = 'keyframe' needs a keyframe name")
 
-    t = Table(path, "contacts", doc.get("contacts", {}), ("model", "models", "frames", "margin", "order", "friction"))
+    t = Table(path, "contacts", doc.get("contacts", {}), tuple(SPEC_KEYS["contacts"]))
     valid_models = PLANAR_MODELS if planar else tuple(m for m in CONTACT_MODELS if m not in PLANAR_MODELS)
     kind = "planar" if planar else "spatial (planar = false)"
     if t.get("model", valid_models[0]) not in valid_models:
@@ -289,7 +288,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         friction=read_friction(t),
     )
 
-    t = Table(path, "preload", doc.get("preload", {}), ("source", "values"))
+    t = Table(path, "preload", doc.get("preload", {}), tuple(SPEC_KEYS["preload"]))
     psource = t.choice("source", "given" if "values" in t.table else "measured", PRELOAD_SOURCES)
     values = t.get("values")
     if psource == "given":
@@ -303,7 +302,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         raise SpecError(f"{t.name('values')} is given but preload.source is {psource!r}; use source = 'given'")
     preload = PreloadSpec(psource, values)
 
-    t = Table(path, "stiffness", doc.get("stiffness", {}), ("kc", "kc_torsion", "kq", "ks", "kt", "ke"))
+    t = Table(path, "stiffness", doc.get("stiffness", {}), tuple(SPEC_KEYS["stiffness"]))
     kq = t.get("kq")
     if isinstance(kq, str) and kq != MUJOCO:
         raise SpecError(f"{t.name('kq')} is {kq!r}; expected a stiffness (a number, a diagonal or a matrix) or "
@@ -316,7 +315,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         if getattr(stiffness, key) is not None and not (key == "kq" and kq == MUJOCO):
             in_scale(t, key, np.asarray(getattr(stiffness, key), dtype=float), "in SI units")
 
-    t = Table(path, "actuation", doc.get("actuation", {}), ("parts",))
+    t = Table(path, "actuation", doc.get("actuation", {}), tuple(SPEC_KEYS["actuation"]))
     parts = t.strings("parts")
     if parts is not None:
         try:
@@ -324,7 +323,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
         except InputError as exc:
             raise SpecError(f"{t.name('parts')}: {exc}") from None
 
-    t = Table(path, "synergy", doc.get("synergy", {}), ("S", "function"))
+    t = Table(path, "synergy", doc.get("synergy", {}), tuple(SPEC_KEYS["synergy"]))
     S = t.array("S")
     if S is not None:
         S = np.asarray(S, dtype=float)
@@ -338,7 +337,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
     if function is not None and function.count(":") != 1:
         raise SpecError(f"{t.name('function')} is {function!r}; expected 'file.py:function_name' (a path relative to the spec)")
 
-    t = Table(path, "tendon", doc.get("tendon", {}), ("R",))
+    t = Table(path, "tendon", doc.get("tendon", {}), tuple(SPEC_KEYS["tendon"]))
     R = t.array("R")
     if R is not None:
         R = np.asarray(R, dtype=float)
@@ -352,8 +351,7 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
             if given and part not in parts:
                 raise SpecError(f"{path}: [{key}] is given but actuation.parts {list(parts)} has no {part}")
 
-    t = Table(path, "inputs", doc.get("inputs", {}), ("wrench", "actuation", "dw", "du", "dsigma_r", "deta", "dq_r",
-                                                      "dtau", "dsigma"))
+    t = Table(path, "inputs", doc.get("inputs", {}), tuple(SPEC_KEYS["inputs"]))
     wrench = t.choice("wrench", "u" if "du" in t.table else "w", ("w", "u"))
     second = t.get("actuation", "reference")
     if not isinstance(second, str) or second not in ("reference", "force", "sigma_r", "eta", "q_r", "tau", "sigma"):
@@ -369,14 +367,14 @@ def parse_spec(doc: dict, *, path: str | Path = "<spec>") -> GraspSpec:
             ivalues[key] = np.atleast_1d(np.asarray(t.array(key), dtype=float)).ravel()
     inputs = InputSpec(wrench, second, ivalues)
 
-    t = Table(path, "conventions", doc.get("conventions", {}), ("jacobian", "wrench", "contact"))
+    t = Table(path, "conventions", doc.get("conventions", {}), tuple(SPEC_KEYS["conventions"]))
     conventions = ConventionSpec(t.choice("jacobian", "material", JACOBIAN_POINTS), t.choice("wrench", "world", WRENCH_FRAMES),
                                  t.choice("contact", "material", CONTACT_MECHANICS))
     if conventions.contact == "rolling" and conventions.jacobian != "material":
         raise SpecError(f"{path}: conventions.jacobian = {conventions.jacobian!r} is a material-point convention; the rolling "
                         "contact model applies fc at the re-detected contact point (leave conventions.jacobian out)")
 
-    t = Table(path, "extraction", doc.get("extraction", {}), ("method", "step", "error_estimate"))
+    t = Table(path, "extraction", doc.get("extraction", {}), tuple(SPEC_KEYS["extraction"]))
     rolling = conventions.contact == "rolling"
     method = t.choice("method", "differences" if rolling else "analytic", EXTRACTION_METHODS)
     if rolling and method == "analytic":

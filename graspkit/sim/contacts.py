@@ -63,7 +63,7 @@ LIMITATIONS_ROLLING = (
     "contacts mode, rolling-contact model: graspkit predicts MuJoCo's contact mechanics (re-detected points and "
     "normals, sticking friction); responses are differences to a baseline run without the input"
 )
-#: defaults under which the bundled models agree (see the README's contacts-mode section). The settle
+#: defaults under which the bundled models agree (see docs/guides/contact-models.md). The settle
 #: tolerance: MuJoCo's replays keep slow decays (0.13 s on the tripod, ten time constants of its slowest
 #: mode) that the velocity test took for settled at 1e-6 (5e-5 of the pinch synergy's du unfinished
 #: there); at 1e-8 some runs do not settle within the window
