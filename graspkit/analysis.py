@@ -47,6 +47,12 @@ class Analysis:
     quality: GraspQuality | None = None
 
     # --- JSON ------------------------------------------------------------------------------
+    def _repr_html_(self) -> str:
+        """In a notebook: the analysis as the report's section shows it."""
+        from .io.report import analysis_html
+
+        return "<h3>graspkit analysis</h3>" + analysis_html(self)
+
     def to_dict(self) -> dict:
         cf, dec = self.canonical, self.decomposition
         doc: dict = {"source": self.source, "actuation": list(self.fgm.actuation.parts), "sizes": dict(self.model.sizes)}

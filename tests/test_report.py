@@ -149,3 +149,23 @@ def test_the_web_viewer_opens_on_each_recording_layout(tmp_path, layout):
     finally:
         viewer.terminate()
         viewer.wait(timeout=30)
+
+
+def test_a_notebook_displays_an_analysis_a_validation_and_a_path_as_their_report_sections():
+    """Jupyter shows _repr_html_: the analysis as the report's tables (the same HTML the report
+    holds), the validation and the steered path with their verdict first."""
+    from graspkit.analysis import analyze
+    from graspkit.io.report import analysis_html
+    from graspkit.scene.grasp import load_grasp
+    from graspkit.sim.manifold import Manifold
+    from graspkit.sim.steering import LoadPath, steer
+    from graspkit.sim.validation import validate
+
+    grasp = load_grasp(SPEC, progress=lambda s: None)
+    result = analyze(grasp.model, inputs=grasp.inputs)
+    shown = result._repr_html_()
+    assert analysis_html(result) in shown and "<td>controllable internal forces</td>" in shown
+    check = validate(grasp, amplitudes=(0.01, 0.001))
+    assert "<b>verdict: the prediction agrees" in check._repr_html_() and "<pre>" in check._repr_html_()
+    path = steer(Manifold(grasp), LoadPath([3.0, 0.0, 0.0]), steps=5)
+    assert "slips at" in path._repr_html_().split("</b>")[0]

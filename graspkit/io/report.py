@@ -195,6 +195,29 @@ def _in_short(grasp, result, validation) -> str:
     return "<p>" + " ".join(html.escape(x) for x in say) + "</p>"
 
 
+def analysis_html(result) -> str:
+    """The analysis as the report shows it (and a notebook displays an
+    :class:`~graspkit.analysis.Analysis`): the FGM's summary, what the hand controls, the grasp
+    compliance with units, and the subspaces."""
+    from ..algebra.properties import MEANINGS, property_table
+
+    dec, cf, fgm = result.decomposition, result.canonical, result.fgm
+    summary = [["FGM", f"{fgm.shape[0]} x {fgm.shape[1]}, rank {dec.rank}"],
+               ["inputs", ", ".join(f"d{n}" for n in cf.inputs)],
+               ["cond(Phi_d*)", f"{cf.condition_number:.4g} (the canonical form's condition estimate: how much "
+                                "the solution can amplify the FGM's rounding)"],
+               ["solution space", dec.solution_space_dim]]
+    subspaces = [[name, s.dim, getattr(dec.tasks.get(name), "description", "")] for name, s in dec.subspaces.items()]
+    C = np.asarray(cf.grasp_compliance, float)
+    props = [[p.name.replace("_", " "), p.maps, f"{p.value.shape[0]} x {p.value.shape[1]}", p.rank, MEANINGS[p.name]]
+             for p in property_table(cf, dec)]
+    return "".join([_table(["", ""], summary), "<h3>What the hand controls (eq. 19, Sec. 3.2)</h3>",
+                    _table(["property", "map", "size", "rank", "what it tells"], props),
+                    "<h3>Grasp compliance C_g = du / dw (the object's displacement per load)</h3>",
+                    _compliance_table(C, C.shape == (3, 3)) if C.shape in ((3, 3), (6, 6)) else f"<p>{_vec(C)}</p>",
+                    "<h3>Subspaces (Sec. 4)</h3>", _table(["subspace", "dimension", "definition"], subspaces)])
+
+
 def write_report(out: str | Path, *, grasp, result, picture, strips: dict, validation=None, path_picture=None,
                  path_summary: str = "", notes=(), force: bool = False) -> Path:
     """Write the page. ``picture`` and the ``strips`` values ({subspace name: image}) and
@@ -205,7 +228,7 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
     if out.exists() and not force:
         raise InputError(f"{out} exists; refusing to overwrite it (pass --force)")
     check_writable(out)
-    dec, cf, fgm = result.decomposition, result.canonical, result.fgm
+    dec, fgm = result.decomposition, result.fgm
     parts = [f"<h1>graspkit report: {html.escape(Path(grasp.spec.path).name)}</h1>",
              f"<p class='note'>{datetime.date.today().isoformat()}; MJCF {html.escape(Path(grasp.spec.mjcf).name)}; "
              f"actuation {html.escape(' -> '.join(fgm.actuation.parts))}</p>",
@@ -216,24 +239,7 @@ def write_report(out: str | Path, *, grasp, result, picture, strips: dict, valid
              f"{c.friction[0]:g}"] for c in grasp.contacts]
     parts += ["<h2>Contacts</h2>", _table(["#", "hand body", "hand geom", "object geom", "model", "point [m]",
                                             "normal (into the object)", "preload fc0 [N]", "friction"], rows)]
-    summary = [["FGM", f"{fgm.shape[0]} x {fgm.shape[1]}, rank {dec.rank}"],
-               ["inputs", ", ".join(f"d{n}" for n in cf.inputs)],
-               ["cond(Phi_d*)", f"{cf.condition_number:.4g} (the canonical form's condition estimate: how much "
-                                "the solution can amplify the FGM's rounding)"],
-               ["solution space", dec.solution_space_dim]]
-    subspaces = [[name, s.dim, getattr(dec.tasks.get(name), "description", "")] for name, s in dec.subspaces.items()]
-    C = np.asarray(cf.grasp_compliance, float)
-    planar = C.shape == (3, 3)
-    from ..algebra.properties import MEANINGS, property_table
-
-    props = [[p.name.replace("_", " "), p.maps, f"{p.value.shape[0]} x {p.value.shape[1]}", p.rank, MEANINGS[p.name]]
-             for p in property_table(cf, dec)]
-    parts += ["<h2>Fundamental Grasp Matrix</h2>", _table(["", ""], summary),
-              "<h3>What the hand controls (eq. 19, Sec. 3.2)</h3>",
-              _table(["property", "map", "size", "rank", "what it tells"], props),
-              "<h3>Grasp compliance C_g = du / dw (the object's displacement per load)</h3>",
-              _compliance_table(C, planar) if C.shape in ((3, 3), (6, 6)) else f"<p>{_vec(C)}</p>",
-              "<h3>Subspaces (Sec. 4)</h3>", _table(["subspace", "dimension", "definition"], subspaces)]
+    parts += ["<h2>Fundamental Grasp Matrix</h2>", analysis_html(result)]
     if strips:
         parts.append("<h2>Basis vectors of the subspaces</h2><p class='note'>Each picture: the hand and object moved "
                      "along one basis vector, the contact forces fc0 + alpha dfc (orange, ending on the contacts).</p>")

@@ -77,6 +77,15 @@ class SteeredPath:
                 "reference_input": self.reference, "wall_time": self.wall_time, "step_bounds": bounds,
                 "notes": list(self.notes), "path": [p.to_dict(self.fc0, self.q0) for p in self.points]}
 
+    def _repr_html_(self) -> str:
+        """In a notebook: the report's section, the goal and how far the path got first."""
+        import html
+
+        text = self.report()
+        last = "; ".join(text.strip().splitlines()[:2])
+        return (f"<h3>graspkit steered path</h3><p><b>{html.escape(last)}</b></p>"
+                f"<pre>{html.escape(text)}</pre>")
+
     def report(self) -> str:
         end = self.points[-1]
         lines = [f"steering: {self.goal}" + (f" ({self.held})" if self.held else ""),

@@ -141,6 +141,15 @@ class Validation:
         orders = [o for c in self.cases for o in c.order.values() if o is not None]
         return min(orders) if orders else None
 
+    def _repr_html_(self) -> str:
+        """In a notebook: the report's section, the verdict first."""
+        import html
+
+        text = self.report()
+        last = text.strip().splitlines()[-1] if text.strip() else ""
+        return (f"<h3>graspkit validation</h3><p><b>{html.escape(last)}</b></p>"
+                f"<pre>{html.escape(text)}</pre>")
+
     def report(self) -> str:
         how = "statics (Newton on the equilibrium manifold)" if self.mode == "statics" else f"simulation ({self.mode} mode)"
         lines = [f"validation by {how}, reference residual {self.reference_residual:.1e}"
