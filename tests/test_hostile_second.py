@@ -329,13 +329,7 @@ def test_a_killed_view_takes_its_viewer_along(tmp_path):
             pytest.fail("the web viewer did not answer on its port")
         tree = _descendants(view.pid)
         assert tree
-        os.kill(view.pid, signal.SIGKILL)
-        view.wait(timeout=10)
-        for _ in range(100):
-            if not _alive(tree):
-                break
-            time.sleep(0.1)
-        assert not _alive(tree), f"viewer processes {_alive(tree)} outlived a killed graspkit view"
+        _kill_and_watch(view, tree)
     finally:
         if view.poll() is None:
             view.kill()
