@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # one spec per distinct hand scene of models/
 SCENES = ["seed_power_grasp", "seed_adaptive_synergy", "seed_coupled_joints", "tripod_hand", "shadow_hand_grasp",
           "shadow_hand_pinch_rolling", "mpl_hand_grasp", "adroit_hand_pinch"]
-SHARE = 0.2  # the object's box spans at least this share of the picture's width or height
+SHARE = 0.3  # the object's box spans at least this share of the picture's width or height
 W, H = 320, 240
 
 
