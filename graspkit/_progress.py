@@ -8,8 +8,7 @@ __all__ = ["Step"]
 
 class Step(str):
     """A progress message (a ``str``, printed as it is) that also says how far the work is:
-    ``done`` of ``total`` units, and the ``label`` of the unit at hand; ``transient``: a later
-    message replaces it (a bar or a settling line on a terminal)."""
+    ``done`` of ``total`` units, and the ``label`` of the unit at hand."""
 
     done: int
     total: int
