@@ -238,3 +238,19 @@ def test_large_errors_of_a_tiny_first_order_are_explained_in_the_verdict(capsys)
     verdict = lines[-1]
     assert verdict.startswith("verdict: the prediction agrees")
     assert f"; {len(marked)} variable(s) with relative errors up to" in verdict and "amplitude squared" in verdict
+
+
+def test_the_rolling_model_of_a_contacts_validation_reports_its_settling_once_and_by_name(capsys):
+    """Contacts mode builds the rolling-contact model of a material spec too (its difference is
+    reported): its settling went to stderr a second time without graspkit's prefix. Now each of
+    its lines goes through the caller's progress, saying whose it is, and nowhere without one."""
+    from graspkit.sim.validation import rolling_canonical
+
+    grasp = load_grasp(ROOT / "models" / "tripod_hand.toml", progress=lambda s: None)
+    lines: list[str] = []
+    cf, why = rolling_canonical(grasp, lines.append)
+    assert cf is not None, why
+    assert any("settl" in line for line in lines) and all(line.startswith("rolling-contact model: ") for line in lines)
+    capsys.readouterr()
+    rolling_canonical(grasp)
+    assert capsys.readouterr().err == ""

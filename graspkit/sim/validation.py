@@ -183,7 +183,7 @@ def validate(
     cases = list(unit_cases(grasp) if cases is None else cases)
     rolling, extra_notes = None, ()
     if mode in ("contacts", "mujoco") and grasp.spec is not None and grasp.spec.conventions.contact == "material":
-        rolling, why = rolling_canonical(grasp)
+        rolling, why = rolling_canonical(grasp, progress)
         if rolling is None:
             extra_notes = (f"the rolling-contact model of this grasp cannot be built, so its difference is not shown: {why}",)
     determinate = getattr(replay, "determinate", None)
@@ -273,15 +273,19 @@ def validate(
     return Validation(mode, tuple(results), replay.reference_residual(), notes, scale, hand, tuple(failed))
 
 
-def rolling_canonical(grasp: Grasp):
-    """(canonical form of the rolling-contact model of the same spec, None) or (None, why not)."""
+def rolling_canonical(grasp: Grasp, progress=None):
+    """(canonical form of the rolling-contact model of the same spec, None) or (None, why not).
+    Its settling reports through ``progress``, each line saying whose it is (else nothing: the
+    reference's own settling was reported already)."""
     import dataclasses
 
     from ..scene.grasp import load_grasp
 
     spec = grasp.spec
+    report = (lambda s: progress(f"rolling-contact model: {s}")) if progress is not None else (lambda s: None)
     try:
-        other = load_grasp(dataclasses.replace(spec, conventions=dataclasses.replace(spec.conventions, contact="rolling")))
+        other = load_grasp(dataclasses.replace(spec, conventions=dataclasses.replace(spec.conventions, contact="rolling")),
+                           progress=report)
         return canonical_form(assemble_fgm(other.model)), None
     except GraspkitError as exc:
         return None, str(exc)
