@@ -55,7 +55,10 @@ class Progress:
         import time
 
         now = time.perf_counter()
-        start = self._since.setdefault(step.total, (now, step.done))
+        start = self._since.get(step.total)
+        if start is None or step.done < start[2]:  # new work (or the same size again after an interruption)
+            start = (now, step.done, step.done)
+        self._since[step.total] = (start[0], start[1], step.done)
         done_here, elapsed = step.done - start[1], now - start[0]
         rate = done_here / elapsed if elapsed > 0 and done_here > 0 else 0.0
         left = f"{(step.total - step.done) / rate:.0f} s left" if rate > 0 else "time left -"
