@@ -221,6 +221,14 @@ def _wait_for(what: str, ready, seconds: float = 60.0):
     pytest.fail(f"{what} did not happen within {seconds:g} s")
 
 
+def _end(proc) -> None:
+    """Teardown: the process and whatever is left under it end, whatever the test found."""
+    if proc.poll() is None:
+        proc.kill()
+    for p in _alive(_descendants(proc.pid)):
+        os.kill(p, signal.SIGKILL)
+
+
 def _kill_and_watch(driver, tree) -> None:
     """SIGKILL the driver; every process of ``tree`` must end within 10 s."""
     os.kill(driver.pid, signal.SIGKILL)
@@ -248,8 +256,7 @@ def test_a_killed_batch_driver_takes_its_workers_along_and_resume_keeps_its_rows
         journal = _wait_for("a journal with rows", lambda: (j := journals(out)[1]) and read_journal(j[0][0])[0] and j[0][0])
         _kill_and_watch(driver, workers)
     finally:
-        if driver.poll() is None:
-            driver.kill()
+        _end(driver)
     assert not out.exists() and journals(out) == ([journal], [])  # a killed run's journal, no process holds it
     rows = {(r["spec"], r["config"]): r for r in read_journal(journal)[0]}
     assert 0 < len(rows) < 4000
@@ -285,10 +292,7 @@ def test_a_killed_batch_driver_takes_its_own_ray_cluster_along(tmp_path):
         time.sleep(0.5)  # the reaper looks every 0.2 s
         _kill_and_watch(driver, tree)
     finally:
-        if driver.poll() is None:
-            driver.kill()
-        for p in _alive(_descendants(driver.pid)):
-            os.kill(p, signal.SIGKILL)
+        _end(driver)
 
 
 def _free_port() -> int:
@@ -331,10 +335,7 @@ def test_a_killed_view_takes_its_viewer_along(tmp_path):
         assert tree
         _kill_and_watch(view, tree)
     finally:
-        if view.poll() is None:
-            view.kill()
-        for p in _alive(_descendants(view.pid)):
-            os.kill(p, signal.SIGKILL)
+        _end(view)
 
 
 def test_a_singular_H_O_is_zero_distance_and_infinite_uniformity():

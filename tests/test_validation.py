@@ -234,7 +234,11 @@ def test_large_errors_of_a_tiny_first_order_are_explained_in_the_verdict(capsys)
     assert main(["validate", str(ROOT / "models" / "tripod_hand.toml")]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     marked = [line for line in lines if "the second order dominates" in line]
-    assert marked and all(float(line.split()[3].rstrip(",")) > 1 or "order 2" in line for line in marked)
+    assert marked
+    for line in marked:  # a large relative error that converges: what the verdict has to explain
+        errors = [float(e) for e in line.split("relative error")[1].split("order")[0].split(",")]
+        order = float(line.split("order")[1].split()[0])
+        assert max(errors) > 1 and order >= 1.9, line
     verdict = lines[-1]
     assert verdict.startswith("verdict: the prediction agrees")
     assert f"; {len(marked)} variable(s) with relative errors up to" in verdict and "amplitude squared" in verdict

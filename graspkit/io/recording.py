@@ -163,15 +163,16 @@ class Recorder:
             self.rec.log(f"world/{self._names[b]}", self.rr.Transform3D(translation=d.xpos[b], quaternion=_xyzw(d.xquat[b])))
 
     # --- contacts ---------------------------------------------------------------------------------
-    def log_contacts(self, name: str, points, forces, color, *, lane: int = 0) -> None:
-        """Arrows for contact forces: ``forces`` (n, 3) world [N] at ``points`` (n, 3). Series that
-        overlay (preload, predicted, simulated) each get a ``lane``: lane k is drawn shifted by k
-        times three arrow radii across its force, so that equal forces show side by side."""
+    def log_contacts(self, name: str, points, forces, color, *, lane: float = 0, group: str = "contacts") -> None:
+        """Arrows for contact forces, at ``group/name``: ``forces`` (n, 3) world [N] at ``points``
+        (n, 3). Series that overlay (preload, predicted, simulated; before, after) each get a
+        ``lane``: lane k is drawn shifted by k times three arrow radii across its force, so that
+        equal forces show side by side."""
         rr = self.rr
         radius = 0.012 * self.arrow_scale_length
         vectors = np.asarray(forces, dtype=float) * self.arrow_scale
         ends = np.asarray(points, dtype=float) + lane * 3.0 * radius * _across(vectors)
-        self.rec.log(f"contacts/{name}", rr.Arrows3D(origins=ends - vectors, vectors=vectors,
+        self.rec.log(f"{group}/{name}", rr.Arrows3D(origins=ends - vectors, vectors=vectors,
                                                      colors=[color] * len(points), radii=radius))
 
     def log_points(self, points) -> None:
@@ -423,12 +424,9 @@ def record_forces(recorder: Recorder, grasp, cones, result) -> None:
         frame.append(vertices)
         recorder.rec.log(f"cones/contact{i}", recorder.rr.Mesh3D(vertex_positions=vertices.astype(np.float32),
                                                                  triangle_indices=triangles, albedo_factor=CONE))
-    radius = 0.012 * recorder.arrow_scale_length
     recorder.log_points(points)
-    for name, forces, color, lane in (("before", before, BEFORE, -1), ("after", after, AFTER, 1)):
-        ends = points + lane * 1.5 * radius * _across(forces)  # side by side: an equal "after" does not hide "before"
-        recorder.rec.log(f"forces/{name}", recorder.rr.Arrows3D(origins=ends - scale * forces, vectors=scale * forces,
-                                                                colors=[color] * len(points), radii=radius))
+    for name, forces, color, lane in (("before", before, BEFORE, -0.5), ("after", after, AFTER, 0.5)):
+        recorder.log_contacts(name, points, forces, color, lane=lane, group="forces")  # side by side
     recorder.send_blueprint(forces_blueprint(_eye(m, d, np.vstack(frame), grasp.spec.planar)))
     for i, (a, b) in enumerate(zip(result.margins_before, result.margins)):
         recorder.text(f"contact {i}: friction margin {a:.4g} N before, {b:.4g} N after")

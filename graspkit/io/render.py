@@ -20,26 +20,26 @@ from .geometry import basis_scale, cone_mesh, contact_axes, contact_geometry, pr
 __all__ = ["render_grasp", "render_path", "render_forces", "forces_image"]
 
 
-def _arrow(scene, a, b, width, rgba, kind=mujoco.mjtGeom.mjGEOM_ARROW) -> None:
-    """An arrow from ``a`` to ``b``. MuJoCo draws an arrow geom over half of its length
-    parameter (shaft to size[2]/3, head to size[2]/2), so the connector gets twice the vector."""
+def _connector(scene, a, b, width, rgba, kind, reach: float) -> None:
+    """A connector geom from ``a`` toward ``b`` whose length parameter is ``reach`` times the vector."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     if scene.ngeom >= scene.maxgeom or np.linalg.norm(b - a) < 1e-12:
         return
     g = scene.geoms[scene.ngeom]
     mujoco.mjv_initGeom(g, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
-    mujoco.mjv_connector(g, kind, width, a, a + 2.0 * (b - a))
+    mujoco.mjv_connector(g, kind, width, a, a + reach * (b - a))
     scene.ngeom += 1
+
+
+def _arrow(scene, a, b, width, rgba) -> None:
+    """An arrow from ``a`` to ``b``. MuJoCo draws an arrow geom over half of its length
+    parameter (shaft to size[2]/3, head to size[2]/2), so the connector gets twice the vector."""
+    _connector(scene, a, b, width, rgba, mujoco.mjtGeom.mjGEOM_ARROW, 2.0)
 
 
 def _line(scene, a, b, width, rgba) -> None:
-    """A line from ``a`` to ``b`` (a connector drawn over its whole length, unlike an arrow)."""
-    if scene.ngeom >= scene.maxgeom or np.linalg.norm(np.subtract(b, a)) < 1e-12:
-        return
-    g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
-    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, np.asarray(a, float), np.asarray(b, float))
-    scene.ngeom += 1
+    """A line from ``a`` to ``b`` (drawn over its whole length parameter, unlike an arrow)."""
+    _connector(scene, a, b, width, rgba, mujoco.mjtGeom.mjGEOM_LINE, 1.0)
 
 
 def _output(path: str | Path, force: bool) -> Path:
